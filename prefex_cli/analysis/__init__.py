@@ -1,0 +1,1 @@
+"""Offline analysis of session files: gait cycles, power, kinematics, figures, the report."""

@@ -1,0 +1,84 @@
+"""What every command shares: the consoles, error translation, option parsing helpers."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TypeVar
+
+import typer
+from rich.console import Console
+
+from ..errors import PrefexError, UsageError
+from ..protocol import ProtocolSpec, load_protocol
+
+console = Console(highlight=False)
+err_console = Console(stderr=True, highlight=False)
+
+T = TypeVar("T")
+
+_state = {"debug": False}
+
+
+def set_debug(debug: bool) -> None:
+    _state["debug"] = debug
+
+
+def fail(message: str, code: int = 1) -> typer.Exit:
+    err_console.print(f"Error: {message}", markup=False, soft_wrap=True)
+    return typer.Exit(code)
+
+
+@contextmanager
+def user_errors() -> Iterator[None]:
+    """Turn a PrefexError into ``Error: ...`` on stderr and exit 1, without a traceback."""
+    try:
+        yield
+    except PrefexError as exc:
+        if _state["debug"]:
+            raise
+        raise fail(str(exc)) from None
+    except KeyboardInterrupt:
+        if _state["debug"]:
+            raise
+        raise fail("interrupted", 130) from None
+
+
+def run(func: Callable[[], T]) -> T:
+    with user_errors():
+        return func()
+
+
+def protocol_option(path: Path | None) -> ProtocolSpec:
+    """The protocol from ``--protocol``, or the paper's protocol when none is given."""
+    if path is None:
+        return load_protocol(default_protocol_path())
+    return load_protocol(path)
+
+
+def default_protocol_path() -> Path:
+    """protocols/ramella2024.yaml (shipped inside the package as prefex_cli/protocols/)."""
+    return builtin_protocol("ramella2024")
+
+
+def builtin_protocol(name: str) -> Path:
+    return Path(__file__).resolve().parents[1] / "protocols" / f"{name}.yaml"
+
+
+def parse_floats(text: str, count: int, option: str) -> tuple[float, ...]:
+    """``"0.1,0.2,..."`` -> floats, exactly ``count`` of them."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"{option}: expected {count} comma-separated numbers, got {text!r}")\
+            from None
+    if len(values) != count:
+        raise UsageError(f"{option}: expected {count} comma-separated numbers, got "
+                         f"{len(values)}")
+    return values
+
+
+def stdout_is_terminal() -> bool:
+    return sys.stdout.isatty()

@@ -1,0 +1,43 @@
+"""The ``prefex`` command: one sub-command per module, registered here."""
+
+from __future__ import annotations
+
+import typer
+
+from .. import __version__
+from . import batch_cmd, protocol_cmd
+from .common import set_debug
+
+app = typer.Typer(
+    name="prefex",
+    help="Learn which hip exoskeleton assistance a person prefers, in about fifteen minutes of "
+    "pairwise comparisons (Ramella, Ijspeert, Bouri). Runs on a built-in simulator or a "
+    "networked device.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"prefex {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks instead of one-line errors."),
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                 help="Print the version and exit."),
+) -> None:
+    set_debug(debug)
+
+
+for module in (batch_cmd, protocol_cmd):
+    module.register(app)
+
+
+def main() -> None:
+    app()

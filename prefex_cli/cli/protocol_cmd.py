@@ -1,0 +1,54 @@
+"""``prefex protocol check|show``: validate a protocol file, print it resolved."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+import yaml
+from rich.table import Table
+
+from ..profiles import FEATURE_NAMES, FEATURE_UNITS
+from ..protocol import load_protocol
+from .common import console, run
+
+protocol_app = typer.Typer(help="Check or show a protocol file.", no_args_is_help=True)
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(protocol_app, name="protocol")
+
+
+@protocol_app.command("check")
+def check(path: Path = typer.Argument(..., help="The protocol YAML file.")) -> None:
+    """Validate a protocol file and summarize it."""
+
+    def go() -> None:
+        spec = load_protocol(path)
+        minutes = spec.comparisons * spec.timing.comparison_s / 60
+        console.print(f"{path}: OK, protocol {spec.name!r}", markup=False)
+        table = Table("feature", "range", "unit", title=None, box=None)
+        for name, rng in zip(FEATURE_NAMES, spec.features.ranges, strict=True):
+            table.add_row(name, f"[{rng.low:g}, {rng.high:g}]", FEATURE_UNITS[name])
+        console.print(table)
+        console.print(
+            f"batch of {spec.batch_size} on a {spec.features.grid_step:g} grid "
+            f"({spec.features.grid_size():.3g} distinct profiles); {spec.comparisons} "
+            f"comparisons of {spec.timing.trial_s:g} s / {spec.timing.gap_s:g} s / "
+            f"{spec.timing.trial_s:g} s + {spec.timing.answer_s:g} s answer "
+            f"(about {minutes:.1f} min); familiarization {spec.familiarization.duration_s:g} s; "
+            f"validation groups {', '.join(spec.validation.groups)}; torque limit "
+            f"{spec.safety.torque_limit_nm:g} Nm", markup=False)
+
+    run(go)
+
+
+@protocol_app.command("show")
+def show(path: Path = typer.Argument(..., help="The protocol YAML file.")) -> None:
+    """Print the resolved protocol, every default filled in, as YAML."""
+
+    def go() -> None:
+        spec = load_protocol(path)
+        typer.echo(yaml.safe_dump(spec.to_dict(), sort_keys=False), nl=False)
+
+    run(go)

@@ -1,0 +1,76 @@
+"""The one exception tree of prefex.
+
+Every error a user can cause is a PrefexError whose message is written for that user: it names
+the file or field and says what was expected. The CLI catches PrefexError once, prints
+``Error: <message>`` and exits non-zero, without a traceback.
+"""
+
+from __future__ import annotations
+
+
+class PrefexError(Exception):
+    """Base of every error prefex reports to its user."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class ProtocolError(PrefexError):
+    """A protocol or script file is malformed: names the file, the key path and the expectation."""
+
+    def __init__(self, source: str, key: str, expected: str, got: object = None, *,
+                 show_got: bool = True) -> None:
+        self.source = source
+        self.key = key
+        self.expected = expected
+        where = f"{source}: {key}" if key else source
+        text = f"{where}: {expected}"
+        if show_got:
+            text += f", got {_describe(got)}"
+        super().__init__(text)
+
+
+class UsageError(PrefexError):
+    """A command-line argument or API argument is invalid."""
+
+
+class SessionFileError(PrefexError):
+    """A session file is missing, not MCAP, truncated beyond use, or of an unknown version."""
+
+    def __init__(self, path: str, problem: str) -> None:
+        self.path = path
+        super().__init__(f"{path}: {problem}")
+
+
+class DeviceError(PrefexError):
+    """The exoskeleton refused, faulted, or cannot be reached."""
+
+
+class LinkLost(DeviceError):
+    """The link to a networked exoskeleton was lost (no heartbeat in time, socket closed)."""
+
+
+class AuthenticationError(DeviceError):
+    """The peer failed the challenge-response or a frame failed its HMAC check."""
+
+
+class SessionAborted(PrefexError):
+    """The experimenter aborted the session (Q or Ctrl-C); the file is closed cleanly."""
+
+
+def _describe(value: object) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    if value is None:
+        return "nothing"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    return str(value)

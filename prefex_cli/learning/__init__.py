@@ -1,0 +1,1 @@
+"""The preference-learning core: numpy and scipy only, no I/O."""

@@ -1,0 +1,52 @@
+"""What a session file holds, as the reader hands it to analysis and inspection.
+
+Times: ``time_ns`` is host log time (ns since the Unix epoch, the MCAP log time);
+``device_time_s`` is the exoskeleton's own clock when known.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..exo.base import MocapBlock, TelemetryBlock
+
+SESSION_FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Event:
+    """One thing that happened: ``kind`` names it (see docs/session-format.md), ``data`` details it.
+
+    Kinds written by the runner: session_start, phase_start, phase_end (data: phase in
+    familiarization | trial_a | gap | trial_b | answer | rest, comparison (1-based), profile_id),
+    answer (comparison, pair, answer), answer_changed, repeat, pause, resume, abort, link_lost,
+    link_restored, device_fault, error, validation_result, session_end.
+    """
+
+    time_ns: int
+    kind: str
+    data: dict[str, Any] = field(default_factory=dict)
+    device_time_s: float | None = None
+
+
+@dataclass(frozen=True)
+class SessionData:
+    """Everything read back from one session or validation file (or its resumed segments)."""
+
+    path: str
+    metadata: dict[str, Any]
+    events: tuple[Event, ...]
+    learning: tuple[dict[str, Any], ...]
+    telemetry: TelemetryBlock
+    mocap: MocapBlock
+    truncated: bool = False
+    segments: tuple[str, ...] = ()
+
+    @property
+    def kind(self) -> str:
+        return str(self.metadata.get("kind", "session"))
+
+    @property
+    def subject(self) -> str:
+        return str(self.metadata.get("subject", "unknown"))

@@ -1,0 +1,1 @@
+"""Timed sessions: the clock, the state machine, validation and study scripts."""

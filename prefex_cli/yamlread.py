@@ -1,0 +1,163 @@
+"""Reading a YAML mapping key by key, with errors that name the file, key path and expectation.
+
+Used by the protocol loader and the study-script loader: each section is read through a
+:class:`Section`, which checks types and ranges, applies defaults, and at the end reports the
+first key it did not expect.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ProtocolError
+
+_MISSING = object()
+
+
+def load_yaml_mapping(path: Path | str, text: str | None = None) -> dict[str, Any]:
+    """Parse a YAML file whose top level must be a mapping."""
+    source = str(path)
+    if text is None:
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise ProtocolError(source, "", "no such file", show_got=False) from None
+        except IsADirectoryError:
+            raise ProtocolError(source, "", "expected a YAML file, got a directory",
+                                show_got=False) from None
+        except UnicodeDecodeError:
+            raise ProtocolError(source, "", "expected a UTF-8 text file",
+                                show_got=False) from None
+    try:
+        document = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "somewhere"
+        raise ProtocolError(source, "", f"malformed YAML at {where}: {exc.problem}",
+                            show_got=False) from None
+    except yaml.YAMLError as exc:
+        raise ProtocolError(source, "", f"malformed YAML: {exc}", show_got=False) from None
+    if document is None:
+        raise ProtocolError(source, "", "the file is empty; expected a mapping of keys",
+                            show_got=False)
+    if not isinstance(document, dict):
+        raise ProtocolError(source, "", "expected a mapping of keys at the top level",
+                            document)
+    return document
+
+
+class Section:
+    """One mapping in a YAML document, read key by key."""
+
+    def __init__(self, source: str, path: str, data: object) -> None:
+        self.source = source
+        self.path = path
+        if data is None:
+            data = {}
+        if not isinstance(data, dict):
+            raise ProtocolError(source, path, "expected a mapping", data)
+        self.data: dict[str, Any] = data
+        self._seen: set[str] = set()
+
+    def key_path(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def error(self, key: str, expected: str, got: object = _MISSING) -> ProtocolError:
+        if got is _MISSING:
+            return ProtocolError(self.source, self.key_path(key), expected, show_got=False)
+        return ProtocolError(self.source, self.key_path(key), expected, got)
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default: object = _MISSING) -> Any:
+        self._seen.add(key)
+        if key not in self.data:
+            if default is _MISSING:
+                raise self.error(key, "missing required key")
+            return default
+        return self.data[key]
+
+    def section(self, key: str, required: bool = False) -> Section:
+        value = self.raw(key, _MISSING if required else None)
+        return Section(self.source, self.key_path(key), value)
+
+    def number(self, key: str, default: object = _MISSING, *, positive: bool = False,
+               minimum: float | None = None, maximum: float | None = None) -> float:
+        value = self.raw(key, default)
+        return check_number(self, key, value, positive=positive, minimum=minimum,
+                            maximum=maximum)
+
+    def integer(self, key: str, default: object = _MISSING, *, minimum: int | None = None,
+                maximum: int | None = None) -> int:
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, "expected a whole number", value)
+        if minimum is not None and value < minimum:
+            raise self.error(key, f"expected a whole number >= {minimum}", value)
+        if maximum is not None and value > maximum:
+            raise self.error(key, f"expected a whole number <= {maximum}", value)
+        return value
+
+    def boolean(self, key: str, default: object = _MISSING) -> bool:
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise self.error(key, "expected true or false", value)
+        return value
+
+    def string(self, key: str, default: object = _MISSING) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str) or not value.strip():
+            raise self.error(key, "expected a non-empty text", value)
+        return value
+
+    def choice(self, key: str, choices: Sequence[str], default: object = _MISSING) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str) or value not in choices:
+            raise self.error(key, "expected one of " + ", ".join(choices), value)
+        return value
+
+    def interval(self, key: str, default: object = _MISSING) -> tuple[float, float]:
+        value = self.raw(key, default)
+        if not isinstance(value, list | tuple) or len(value) != 2:
+            raise self.error(key, "expected [min, max]", value)
+        low = check_number(self, f"{key}[0]", value[0])
+        high = check_number(self, f"{key}[1]", value[1])
+        if low > high:
+            raise self.error(key, f"min {low:g} is above max {high:g}", _MISSING)
+        return low, high
+
+    def finish(self) -> None:
+        """Reject keys nobody asked for: they are usually typos of real keys."""
+        for key in self.data:
+            if key not in self._seen:
+                known = ", ".join(sorted(self._seen)) or "none"
+                raise self.error(str(key), f"unknown key (known keys here: {known})")
+
+
+def check_number(section: Section, key: str, value: object, *, positive: bool = False,
+                 minimum: float | None = None, maximum: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        expected = "a positive number" if positive else "a number"
+        raise section.error(key, f"expected {expected}", value)
+    number = float(value)
+    if positive and number <= 0:
+        raise section.error(key, "expected a positive number", value)
+    if minimum is not None and number < minimum:
+        raise section.error(key, f"expected a number >= {minimum:g}", value)
+    if maximum is not None and number > maximum:
+        raise section.error(key, f"expected a number <= {maximum:g}", value)
+    return number
+
+
+def mapping_items(section: Section, key: str) -> Mapping[str, Any]:
+    """The raw mapping under ``key`` (for keyed tables such as feature ranges)."""
+    value = section.raw(key)
+    if not isinstance(value, dict):
+        raise section.error(key, "expected a mapping", value)
+    return value

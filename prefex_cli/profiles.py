@@ -132,7 +132,8 @@ class FeatureSpace:
     def from_indices(self, indices: NDArray[np.int64]) -> NDArray[np.float64]:
         """Grid indices ``(..., 6)`` -> feature values, rounded to the grid's decimals."""
         decimals = max(0, int(np.ceil(-np.log10(self.grid_step) - 1e-9)))
-        return np.round(self.low + indices * self.grid_step, decimals)
+        values: NDArray[np.float64] = np.round(self.low + indices * self.grid_step, decimals)
+        return values
 
     def scale(self, features: ArrayLike) -> NDArray[np.float64]:
         """Features ``(..., 6)`` -> [0, 1] per feature with the range bounds (min-max scaling)."""
@@ -268,7 +269,7 @@ def _lobe(phase: NDArray[np.float64], peak_pct: float, rise_pct: float, plateau_
 
 def lobe_bounds_pct(profile: TorqueProfile, shape: LobeShape) -> dict[str, tuple[float, float]]:
     """(onset, end) of each lobe in %GC, unwrapped (onset may be < 0, end may be > 100)."""
-    ext_torque, ext_peak, ext_rise, flex_torque, flex_peak, flex_rise = profile.features
+    _, ext_peak, ext_rise, _, flex_peak, flex_rise = profile.features
     return {
         "extension": (ext_peak - ext_rise, ext_peak + shape.plateau_pct + shape.extension_fall_pct),
         "flexion": (flex_peak - flex_rise, flex_peak + shape.plateau_pct + shape.flexion_fall_pct),

@@ -222,6 +222,7 @@ def _features(section: Section) -> FeatureSpace:
     if section.has("ranges"):
         given = mapping_items(section, "ranges")
         table = Section(section.source, section.key_path("ranges"), given)
+        table.expect(*FEATURE_NAMES)
         for name in FEATURE_NAMES:
             if table.has(name):
                 ranges[name] = table.interval(name)
@@ -268,6 +269,7 @@ def _familiarization(section: Section) -> FamiliarizationSpec:
     values = dict(FAMILIARIZATION_PROFILE)
     if section.has("profile"):
         table = Section(section.source, section.key_path("profile"), section.raw("profile"))
+        table.expect(*FEATURE_NAMES)
         for name in FEATURE_NAMES:
             if table.has(name):
                 positive = not name.endswith("peak_time")

@@ -75,6 +75,10 @@ class Section:
     def has(self, key: str) -> bool:
         return key in self.data
 
+    def expect(self, *keys: str) -> None:
+        """Declare optional keys as known (for the unknown-key message) without reading them."""
+        self._seen.update(keys)
+
     def raw(self, key: str, default: object = _MISSING) -> Any:
         self._seen.add(key)
         if key not in self.data:

@@ -43,7 +43,7 @@ familiarization:
     flexion_rise_time: 15.0
 
 validation:                  # OPEN in the paper: prefex runs one comparison per group
-  groups: [peak_torques, peak_times, rise_times]
+  groups: [peak_torques, peak_times, rise_times]   # feature groups perturbed, in random order
   torque_delta_nm: 2.0       # peak torques move by +/- this
   time_delta_pct: 7.0        # peak times and rise times move by +/- this
   signs: random              # random | plus | minus (one sign per group)

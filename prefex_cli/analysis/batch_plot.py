@@ -7,11 +7,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from ..batch import Batch  # noqa: E402
-from ..protocol import ProtocolSpec  # noqa: E402
+from ..batch import Batch
+from ..protocol import ProtocolSpec
 
 
 def plot_batch(spec: ProtocolSpec, batch: Batch, path: Path) -> None:

@@ -94,7 +94,7 @@ _MOCAP_SHAPES: dict[str, tuple[tuple[int, ...], type]] = {
 
 def _concat(cls: type[_T], blocks: list[_T],
             shapes: dict[str, tuple[tuple[int, ...], type]]) -> _T:
-    columns = {}
+    columns: dict[str, np.ndarray] = {}
     for name, (tail, dtype) in shapes.items():
         parts = [getattr(b, name) for b in blocks]
         columns[name] = (np.concatenate(parts).astype(dtype, copy=False) if parts

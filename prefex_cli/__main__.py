@@ -1,0 +1,5 @@
+"""``python -m prefex_cli`` is the ``prefex`` command."""
+
+from .cli.main import main
+
+main()

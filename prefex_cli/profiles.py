@@ -132,7 +132,8 @@ class FeatureSpace:
     def from_indices(self, indices: NDArray[np.int64]) -> NDArray[np.float64]:
         """Grid indices ``(..., 6)`` -> feature values, rounded to the grid's decimals."""
         decimals = max(0, int(np.ceil(-np.log10(self.grid_step) - 1e-9)))
-        values: NDArray[np.float64] = np.round(self.low + indices * self.grid_step, decimals)
+        values: NDArray[np.float64] = np.asarray(
+            np.round(self.low + indices * self.grid_step, decimals), dtype=np.float64)
         return values
 
     def scale(self, features: ArrayLike) -> NDArray[np.float64]:

@@ -9,6 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from ..exo.base import MocapBlock, TelemetryBlock
 
 SESSION_FORMAT_VERSION = 1
@@ -42,6 +45,12 @@ class SessionData:
     mocap: MocapBlock
     truncated: bool = False
     segments: tuple[str, ...] = ()
+    #: Host log time (ns since the Unix epoch) of each telemetry sample / mocap frame, the
+    #: one time axis shared with the events across resumed segments (device time may restart).
+    telemetry_log_time_ns: NDArray[np.int64] = field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64))
+    mocap_log_time_ns: NDArray[np.int64] = field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def kind(self) -> str:
@@ -50,3 +59,24 @@ class SessionData:
     @property
     def subject(self) -> str:
         return str(self.metadata.get("subject", "unknown"))
+
+    def answers(self) -> tuple[dict[str, Any], ...]:
+        """The final answer of each comparison, by comparison number: ``{comparison, pair,
+        answer, chosen_id}``, an ``answer_changed`` event replacing the answer it changed."""
+        final: dict[int, dict[str, Any]] = {}
+        for event in self.events:
+            comparison = event.data.get("comparison")
+            if not isinstance(comparison, int):
+                continue
+            if event.kind == "answer":
+                final[comparison] = {"comparison": comparison, "pair": event.data.get("pair"),
+                                     "answer": event.data.get("answer"),
+                                     "chosen_id": event.data.get("chosen_id")}
+            elif event.kind == "answer_changed" and comparison in final:
+                changed = dict(final[comparison], answer=event.data.get("answer"))
+                pair = changed["pair"]
+                sides = {"A": 0, "B": 1}
+                changed["chosen_id"] = (pair[sides[changed["answer"]]]
+                                        if changed["answer"] in sides and pair else None)
+                final[comparison] = changed
+        return tuple(final[k] for k in sorted(final))

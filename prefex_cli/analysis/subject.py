@@ -1,0 +1,219 @@
+"""Everything the report says about one subject, computed from their session and validations.
+
+:func:`analyze_subject` takes the subject's session (or None when only validation files were
+given), their validation files and optionally external motion capture already on the session's
+clock (an imported MVNX), and returns a :class:`SubjectMetrics` that holds only small arrays,
+so the telemetry can be released before the next subject is read.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..exo.base import MocapBlock
+from ..log.records import SessionData
+from ..profiles import FEATURE_NAMES, TorqueProfile
+from ..protocol import ProtocolSpec
+from .exo_cycles import ProfileCycles, leg_cycles, mean_assisted, profile_cycles
+from .gait import StrikeAgreement, match_strikes
+from .kinematics import (
+    SOURCE_EXO,
+    SOURCE_MOCAP,
+    MocapLeg,
+    StanceSwing,
+    SynergyCurve,
+    exo_stance_swing,
+    mocap_leg,
+    ratio_within,
+    synergies,
+)
+from .preferred import PreferredCurve, preferred_curve
+from .session_meta import learning_summary, profiles_of, protocol_of
+from .trials import (
+    ComparisonAnswer,
+    ValidationOutcome,
+    answers,
+    trial_windows,
+    validation_outcomes,
+)
+
+
+@dataclass(frozen=True)
+class ComparisonMetrics:
+    """One comparison: what was shown, answered and learned, and the gait during it."""
+
+    comparison: int
+    pair: tuple[int, int]
+    answer: str
+    chosen_id: int | None
+    weights_after: dict[str, float] | None
+    preferred_after: int | None
+    stance_swing_ratio: float  # NaN when no cycle had a known foot-off
+    pr_a: float  # PR of profile A over all its cycles (NaN if none)
+    pr_b: float
+
+
+@dataclass(frozen=True, eq=False)
+class SubjectMetrics:
+    subject: str
+    session_file: str | None
+    validation_files: tuple[str, ...]
+    truncated: bool
+    completed: bool
+    protocol: ProtocolSpec
+    profiles: dict[int, TorqueProfile]
+    preferred_id: int | None
+    final_features: dict[str, float] | None
+    final_weights: dict[str, float] | None
+    p_best_preferred: float | None
+    comparisons: tuple[ComparisonMetrics, ...]
+    profile_power: dict[int, ProfileCycles]
+    pr_chosen_mean: float
+    pr_discarded_mean: float
+    stance_swing_source: str
+    stance_swing_ratio_mean: float
+    preferred: PreferredCurve | None
+    mean_velocity_deg_s: NDArray[np.float64] | None  # (101,) over all assisted cycles
+    synergies: tuple[SynergyCurve, ...]
+    strike_agreement: tuple[StrikeAgreement, ...]
+    mocap_source: str
+    validation: tuple[ValidationOutcome, ...]
+    notes: tuple[str, ...]
+
+    def validation_by_group(self) -> dict[str, bool]:
+        """Group -> the preferred profile won more than half of that group's comparisons
+        ("about equal" counts as not won)."""
+        groups: dict[str, list[bool]] = {}
+        for outcome in self.validation:
+            groups.setdefault(outcome.group, []).append(outcome.preferred_chosen is True)
+        return {g: sum(wins) * 2 > len(wins) for g, wins in groups.items()}
+
+
+def analyze_subject(session: SessionData | None, validations: Sequence[SessionData],
+                    mocap: MocapBlock | None = None, mocap_source: str = "") -> SubjectMetrics:
+    """Per-subject metrics (method.md section 6); ``mocap`` overrides the session's stream."""
+    primary = session if session is not None else validations[0]
+    notes: list[str] = []
+    spec = protocol_of(primary, notes)
+    profiles = profiles_of(primary, validations)
+    learned = learning_summary(session) if session is not None else None
+    empty = SessionData(primary.path, primary.metadata, (), (), primary.telemetry.empty(),
+                        primary.mocap.empty())
+    data = session if session is not None else empty
+    legs = [leg_cycles(data.telemetry, leg) for leg in (0, 1)]
+    power = profile_cycles(legs)
+    if mocap is None and len(data.mocap):
+        mocap, mocap_source = data.mocap, "session file"
+    capture = [mocap_leg(mocap, leg) for leg in (0, 1)] if mocap is not None else []
+    phases, phase_source = _stance_phases(capture, [exo_stance_swing(leg) for leg in legs])
+    windows = trial_windows(data, float(data.telemetry.time_s[-1]) if len(data.telemetry)
+                            else None)
+    comparisons = _comparisons(answers(data), learned, windows, phases, power)
+    chosen, discarded = _chosen_discarded(comparisons)
+    ratios = np.array([c.stance_swing_ratio for c in comparisons], dtype=float)
+    preferred_id = learned.preferred_id if learned else _validated_id(validations)
+    outcomes = tuple(o for v in validations for o in validation_outcomes(v))
+    if session is None:
+        notes.append("no session file: validation only")
+    if not capture:
+        notes.append("no motion capture: no synergies, stance/swing from the exoskeleton")
+    return SubjectMetrics(
+        subject=primary.subject, session_file=session.path if session else None,
+        validation_files=tuple(v.path for v in validations),
+        truncated=any(d.truncated for d in (session, *validations) if d is not None),
+        completed=bool(learned and learned.completed), protocol=spec, profiles=profiles,
+        preferred_id=preferred_id,
+        final_features=_features(profiles, preferred_id),
+        final_weights=learned.final_weights if learned else None,
+        p_best_preferred=learned.p_best_preferred if learned else None,
+        comparisons=comparisons, profile_power=power, pr_chosen_mean=chosen,
+        pr_discarded_mean=discarded, stance_swing_source=phase_source if phases else "none",
+        stance_swing_ratio_mean=_nanmean(ratios),
+        preferred=preferred_curve(preferred_id, profiles, power, validations, spec),
+        mean_velocity_deg_s=mean_assisted(legs, "velocity_deg_s"),
+        synergies=synergies(capture, windows), strike_agreement=_agreement(legs, capture),
+        mocap_source=mocap_source if capture else "none", validation=outcomes,
+        notes=tuple(notes))
+
+
+def _stance_phases(capture: list[MocapLeg], exo: list[StanceSwing]
+                   ) -> tuple[list[StanceSwing], str]:
+    mocap = [leg.phases for leg in capture]
+    if any(np.any(np.isfinite(p.stance_s)) for p in mocap):
+        return mocap, SOURCE_MOCAP
+    if any(np.any(np.isfinite(p.stance_s)) for p in exo):
+        return exo, SOURCE_EXO
+    return [], "none"
+
+
+def _comparisons(given: tuple[ComparisonAnswer, ...], learned: object, windows: Sequence,
+                 phases: list[StanceSwing], power: dict[int, ProfileCycles]
+                 ) -> tuple[ComparisonMetrics, ...]:
+    after = getattr(learned, "by_comparison", {}) if learned is not None else {}
+    result = []
+    for answer in given:
+        mine = [w for w in windows if w.comparison == answer.comparison
+                and w.phase in ("trial_a", "trial_b")]
+        record = after.get(answer.comparison, {})
+        result.append(ComparisonMetrics(
+            answer.comparison, answer.pair, answer.answer, answer.chosen_id,
+            record.get("weights_mean"), record.get("preferred_id"),
+            ratio_within(phases, mine) if phases else float("nan"),
+            _pr(power, answer.pair[0]), _pr(power, answer.pair[1])))
+    return tuple(result)
+
+
+def _chosen_discarded(comparisons: Sequence[ComparisonMetrics]) -> tuple[float, float]:
+    """Mean PR of the chosen and of the discarded profile over the decided comparisons
+    where both profiles have a PR."""
+    chosen, discarded = [], []
+    for c in comparisons:
+        if c.answer not in ("A", "B") or not (np.isfinite(c.pr_a) and np.isfinite(c.pr_b)):
+            continue
+        chosen.append(c.pr_a if c.answer == "A" else c.pr_b)
+        discarded.append(c.pr_b if c.answer == "A" else c.pr_a)
+    return _nanmean(np.array(chosen)), _nanmean(np.array(discarded))
+
+
+def _agreement(legs: list, capture: list[MocapLeg]) -> tuple[StrikeAgreement, ...]:
+    """Exoskeleton strikes against motion-capture strikes (the reference), per leg, over the
+    span both cover."""
+    result = []
+    for exo, mocap in zip(legs, capture, strict=False):
+        if not mocap.strike_s.size or not exo.strike_s.size:
+            continue
+        lo = max(mocap.strike_s[0], exo.strike_s[0]) - 0.5
+        hi = min(mocap.strike_s[-1], exo.strike_s[-1]) + 0.5
+        ref = mocap.strike_s[(mocap.strike_s >= lo) & (mocap.strike_s <= hi)]
+        other = exo.strike_s[(exo.strike_s >= lo) & (exo.strike_s <= hi)]
+        result.append(match_strikes(ref, other, exo.cycles.leg))
+    return tuple(result)
+
+
+def _pr(power: dict[int, ProfileCycles], profile_id: int) -> float:
+    entry = power.get(profile_id)
+    return entry.pr_mean if entry is not None else float("nan")
+
+
+def _features(profiles: dict[int, TorqueProfile], profile_id: int | None
+              ) -> dict[str, float] | None:
+    if profile_id is None or profile_id not in profiles:
+        return None
+    return dict(zip(FEATURE_NAMES, profiles[profile_id].features, strict=True))
+
+
+def _validated_id(validations: Sequence[SessionData]) -> int | None:
+    for v in validations:
+        info = v.metadata.get("validation") or {}
+        if isinstance(info.get("preferred_id"), int):
+            return int(info["preferred_id"])
+    return None
+
+
+def _nanmean(values: NDArray[np.float64]) -> float:
+    finite = values[np.isfinite(values)] if values.size else values
+    return float(np.mean(finite)) if finite.size else float("nan")

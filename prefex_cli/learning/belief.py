@@ -1,0 +1,146 @@
+"""The near-exact belief: importance sampling from the prior, with resample-move.
+
+Particles (w_m, beta_m), m = 1..M, are drawn from the prior: w uniform on the unit sphere of
+R^6, beta fixed or log-uniform over ``beta_prior`` (inferred). After answers D_1..D_k, the
+importance weight of particle m is prod_k P(D_k | w_m, beta_m) (prior = proposal), kept as
+cumulative log-weights. When Kish's effective sample size falls under
+``resample_threshold * M``, the particles are resampled (systematic) to equal weights and
+rejuvenated by ``move_sweeps`` Metropolis-Hastings sweeps on the full posterior: proposal
+w' = (w + s eps) / |w + s eps| jointly with log beta' = log beta + s eta (beta inferred; the
+log-uniform prior is flat in log beta, moves outside its bounds are rejected). The step s
+follows the posterior's width (s is scaled by the ratio of sqrt(1 - |mean w|^2) to its value
+at the previous rejuvenation) and after each sweep is multiplied by
+exp(2 (acceptance - 0.325)), which holds the acceptance rate in 25-40 %.
+
+Every random draw comes from a stream keyed by the number of answers (see streams.py), so the
+particles are a deterministic function of the seed and the answers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .likelihood import answer_sign, signed_log_likelihood
+from .sampling import (
+    effective_sample_size,
+    normalized_weights,
+    sphere_proposal,
+    systematic_resample,
+    uniform_sphere,
+)
+from .streams import Purpose, RandomStreams
+
+TARGET_ACCEPTANCE = 0.325
+INITIAL_STEP = 0.5
+MAX_STEP = 2.0
+
+
+class ParticleBelief:
+    """Weighted particles of p(w, beta | answers); see the module docstring for the math."""
+
+    def __init__(self, streams: RandomStreams, sample_count: int, beta: float | None,
+                 beta_prior: tuple[float, float], equal_delta: float,
+                 dimension: int, resample_threshold: float = 0.5,
+                 move_sweeps: int = 5) -> None:
+        rng = streams.generator(Purpose.PRIOR, 0)
+        self.streams = streams
+        self.equal_delta = equal_delta
+        self.beta_inferred = beta is None
+        self.resample_threshold = resample_threshold
+        self.move_sweeps = move_sweeps
+        self.log_beta_bounds = (float(np.log(beta_prior[0])), float(np.log(beta_prior[1])))
+        self.w = uniform_sphere(rng, sample_count, dimension)
+        if beta is None:
+            self.beta = np.exp(rng.uniform(*self.log_beta_bounds, size=sample_count))
+        else:
+            self.beta = np.full(sample_count, float(beta))
+        self.log_weight = np.zeros(sample_count)
+        self.log_likelihood = np.zeros(sample_count)
+        self.signed_differences = np.zeros((0, dimension))
+        self.equal = np.zeros(0, dtype=bool)
+        self.step = INITIAL_STEP
+        self._spread: float | None = None
+        self.acceptance: float | None = None
+        self.resample_count = 0
+        self.ess = float(sample_count)
+
+    @property
+    def sample_count(self) -> int:
+        return int(self.w.shape[0])
+
+    def record(self, difference: NDArray[np.float64], code: int) -> None:
+        """Add one answer: ``difference`` = phi_i - phi_j (6,), ``code`` +1 / -1 / 0."""
+        step = len(self.equal)
+        signed = answer_sign(code) * difference
+        increment = signed_log_likelihood(self.beta * (self.w @ signed), code == 0,
+                                          self.equal_delta)
+        self.log_weight = self.log_weight + increment
+        self.log_likelihood = self.log_likelihood + increment
+        self.signed_differences = np.vstack([self.signed_differences, signed[None, :]])
+        self.equal = np.append(self.equal, code == 0)
+        self.ess = effective_sample_size(self.weights())
+        if self.ess < self.resample_threshold * self.sample_count:
+            self._resample_move(self.streams.generator(Purpose.BELIEF, step + 1))
+
+    def weights(self) -> NDArray[np.float64]:
+        """Normalized importance weights (M,)."""
+        return normalized_weights(self.log_weight)
+
+    def samples(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """(w (M, 6), beta (M,), normalized weights (M,))."""
+        return self.w, self.beta, self.weights()
+
+    def equal_weight_samples(self, count: int, rng: np.random.Generator
+                             ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``count`` equally weighted draws (systematic resampling): (w (S, 6), beta (S,))."""
+        index = systematic_resample(self.weights(), count, rng)
+        return self.w[index], self.beta[index]
+
+    def _full_log_likelihood(self, w: NDArray[np.float64],
+                             beta: NDArray[np.float64]) -> NDArray[np.float64]:
+        """sum_k log P(D_k | w_m, beta_m) (M,), for the MH moves.
+
+        Evaluated in float32 (relative error 1e-7, far below what changes an MH decision) and
+        summed in float64: the (M, K) log-sigmoid is most of a sweep's cost, and float32 makes
+        it four times faster. Current and proposed states both use this function.
+        """
+        differences = self.signed_differences.T.astype(np.float32)
+        signed_z = (w.astype(np.float32) @ differences) * beta.astype(np.float32)[:, None]
+        terms = signed_log_likelihood(signed_z, self.equal[None, :], self.equal_delta)
+        return np.asarray(terms.sum(axis=1, dtype=np.float64))
+
+    def _resample_move(self, rng: np.random.Generator) -> None:
+        index = systematic_resample(self.weights(), self.sample_count, rng)
+        self.w, self.beta = self.w[index], self.beta[index]
+        spread = float(np.sqrt(max(1.0 - np.sum(np.mean(self.w, axis=0) ** 2), 1e-6)))
+        if self._spread is not None:
+            self.step *= spread / self._spread
+        self._spread = spread
+        # recomputed (not indexed) so current and proposed values come from the same sums
+        self.log_likelihood = self._full_log_likelihood(self.w, self.beta)
+        self.log_weight = np.zeros(self.sample_count)
+        rates = [self._sweep(rng) for _ in range(self.move_sweeps)]
+        self.acceptance = float(np.mean(rates))
+        self.resample_count += 1
+        self.ess = float(self.sample_count)
+
+    def _sweep(self, rng: np.random.Generator) -> float:
+        """One MH move of every particle; returns its acceptance rate and adapts the step."""
+        proposed_w = sphere_proposal(self.w, self.step, rng)
+        proposed_beta = self.beta
+        inside = np.ones(self.sample_count, dtype=bool)
+        if self.beta_inferred:
+            log_beta = np.log(self.beta) + self.step * rng.standard_normal(self.sample_count)
+            low, high = self.log_beta_bounds
+            inside = (log_beta >= low) & (log_beta <= high)
+            proposed_beta = np.exp(np.clip(log_beta, low, high))
+        proposed_ll = self._full_log_likelihood(proposed_w, proposed_beta)
+        log_u = np.log(rng.random(self.sample_count))
+        accept = inside & (log_u < proposed_ll - self.log_likelihood)
+        self.w = np.where(accept[:, None], proposed_w, self.w)
+        self.beta = np.where(accept, proposed_beta, self.beta)
+        self.log_likelihood = np.where(accept, proposed_ll, self.log_likelihood)
+        rate = float(np.mean(accept))
+        self.step = float(min(MAX_STEP, self.step * np.exp(2.0 * (rate - TARGET_ACCEPTANCE))))
+        return rate

@@ -1,0 +1,51 @@
+"""LearningResult: what a finished (or ongoing) learning run concludes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ..answers import Answer
+
+
+@dataclass(frozen=True)
+class LearningResult:
+    """The learner's conclusion after ``len(history)`` answers.
+
+    preferred_id: the batch profile with the highest expected reward Phi E[w].
+    weights_mean: E[w] / |E[w]| per feature name (the paper's normalized weights).
+    weights_ci: 95 % equal-tailed credible interval of each weight component.
+    p_best: P(profile i is the best), for every profile (sums to 1).
+    top_profiles: the five (id, P(best)) with the highest P(best), highest first.
+    beta_estimate / beta_median: posterior mean / median of beta (the fixed value if fixed).
+    ess: effective sample size of the belief; acceptance: last MH acceptance rate.
+    history: the (i, j, answer) recorded, in order (answer A: profile i preferred).
+    """
+
+    preferred_id: int
+    weights_mean: dict[str, float]
+    weights_ci: dict[str, tuple[float, float]]
+    p_best: tuple[float, ...]
+    top_profiles: tuple[tuple[int, float], ...]
+    beta_estimate: float
+    beta_median: float
+    beta_inferred: bool
+    ess: float
+    acceptance: float | None
+    history: tuple[tuple[int, int, Answer], ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able copy (answers as their values)."""
+        return {
+            "preferred_id": self.preferred_id,
+            "weights_mean": dict(self.weights_mean),
+            "weights_ci": {name: list(bounds) for name, bounds in self.weights_ci.items()},
+            "p_best": list(self.p_best),
+            "top_profiles": [{"id": pid, "p_best": p} for pid, p in self.top_profiles],
+            "beta_estimate": self.beta_estimate,
+            "beta_median": self.beta_median,
+            "beta_inferred": self.beta_inferred,
+            "ess": self.ess,
+            "acceptance": self.acceptance,
+            "history": [[i, j, answer.value] for i, j, answer in self.history],
+        }

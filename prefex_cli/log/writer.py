@@ -1,0 +1,242 @@
+"""SessionWriter: writes one session (or validation) file as it happens, crash-safe.
+
+Crash safety: the MCAP writer keeps the current chunk in memory, so everything is flushed
+(chunk closed and written, stream flushed) right after the metadata, after every learning
+record (then fsync'ed: an answer survives a power cut), and whenever ``flush_interval_s`` of wall
+time (``monotonic``) has passed since the last flush, checked on every write. A kill -9 loses at
+most the last interval of telemetry; the reader and salvage recover every completed chunk.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import orjson
+from mcap.writer import CompressionType, Writer
+
+from .. import __version__
+from ..errors import SessionFileError, UsageError
+from ..exo.base import MocapBlock, TelemetryBlock
+from .blocks import BlockEncoder, Message, mocap_columns, telemetry_columns
+from .channels import (
+    CHANNELS,
+    EVENTS_TOPIC,
+    LEARNING_TOPIC,
+    METADATA_RECORD,
+    METADATA_TOPIC,
+    MOCAP_BLOCK_TOPIC,
+    MOCAP_TOPIC,
+    PLOT_RATE_HZ,
+    TELEMETRY_BLOCK_TOPIC,
+    TELEMETRY_TOPIC,
+    library_string,
+)
+from .records import SESSION_FORMAT_VERSION
+
+_KINDS = ("session", "validation")
+_OPTIONS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, tuple | set | frozenset):
+        return list(value)
+    raise TypeError(f"cannot write a {type(value).__name__} as JSON")
+
+
+def encode_json(value: Any, what: str) -> bytes:
+    """``value`` as JSON (NaN and infinities become null); UsageError naming ``what``."""
+    try:
+        return orjson.dumps(value, default=_json_default, option=_OPTIONS)
+    except (TypeError, orjson.JSONEncodeError) as exc:
+        raise UsageError(f"session file: {what} cannot be written as JSON: {exc}") from None
+
+
+class SessionWriter:
+    """Writes metadata, events, learning records, telemetry and mocap to an MCAP stream.
+
+    ``metadata`` follows docs/session-format.md; ``kind`` ("session" or "validation") and
+    ``subject`` are required, ``format_version`` and ``software`` are filled in. Times: event and
+    learning ``time_ns`` is host time (ns since the Unix epoch); telemetry sample log time is
+    ``round(time_s * 1e9) + clock_offset_ns``.
+    """
+
+    def __init__(self, stream: BinaryIO, metadata: dict[str, Any], *,
+                 flush_interval_s: float = 1.0,
+                 monotonic: Callable[[], float] = time.monotonic,
+                 plot_rate_hz: float = PLOT_RATE_HZ,
+                 chunk_size: int = 1024 * 1024) -> None:
+        self.metadata = _complete_metadata(metadata)
+        self._stream = stream
+        self._owns_stream = False
+        self._flush_interval_s = flush_interval_s
+        self._monotonic = monotonic
+        self._closed = False
+        self._sequence: dict[int, int] = {}
+        self._writer = Writer(stream, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library=library_string(self.metadata["software"]))
+        self._channel_ids: dict[str, int] = {}
+        for spec in CHANNELS:
+            schema_id = self._writer.register_schema(spec.schema_name, "jsonschema",
+                                                     orjson.dumps(spec.schema))
+            self._channel_ids[spec.topic] = self._writer.register_channel(
+                spec.topic, "json", schema_id)
+        self._telemetry = BlockEncoder(telemetry_columns, "heel_strike",
+                                       ("assistance", "profile_id"), plot_rate_hz)
+        self._mocap = BlockEncoder(mocap_columns, "foot_contact", (), plot_rate_hz)
+        start_ns = self.metadata.get("origin_ns")
+        self._add(METADATA_TOPIC, [(start_ns if isinstance(start_ns, int) else time.time_ns(),
+                                    encode_json(self.metadata, "the metadata"))])
+        self._writer.add_metadata(METADATA_RECORD, _metadata_record(self.metadata))
+        self.flush()
+
+    @classmethod
+    def create(cls, path: str | Path, metadata: dict[str, Any], *, overwrite: bool = False,
+               **options: Any) -> SessionWriter:
+        """Open ``path`` for writing (refusing to replace a file unless ``overwrite``)."""
+        try:
+            stream = open(path, "wb" if overwrite else "xb")  # noqa: SIM115 (closed in close())
+        except FileExistsError:
+            raise SessionFileError(str(path), "already exists; choose another file or remove "
+                                   "it first") from None
+        except OSError as exc:
+            raise SessionFileError(str(path), f"cannot be created: {exc.strerror}") from None
+        try:
+            writer = cls(stream, metadata, **options)
+        except BaseException:
+            stream.close()
+            raise
+        writer._owns_stream = True
+        return writer
+
+    def __enter__(self) -> SessionWriter:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    # -- what the session writes ---------------------------------------------------------
+
+    def event(self, kind: str, data: dict[str, Any], time_ns: int,
+              device_time_s: float | None = None) -> None:
+        """One event (docs/session-format.md lists the kinds and their data)."""
+        if not isinstance(kind, str) or not kind:
+            raise UsageError(f"session file: an event kind must be a non-empty string, got "
+                             f"{kind!r}")
+        payload = encode_json({"kind": kind, "data": data, "device_time_s": device_time_s},
+                              f"the {kind!r} event")
+        self._add(EVENTS_TOPIC, [(int(time_ns), payload)])
+        self._maybe_flush()
+
+    def learning(self, record: dict[str, Any], time_ns: int) -> None:
+        """The belief after an answer; flushed and fsync'ed before returning."""
+        if not isinstance(record.get("comparison"), int):
+            raise UsageError("session file: a learning record needs an integer 'comparison'")
+        payload = encode_json(record, f"the learning record of comparison "
+                              f"{record['comparison']}")
+        self._add(LEARNING_TOPIC, [(int(time_ns), payload)])
+        self.flush(sync=True)
+
+    def telemetry(self, block: TelemetryBlock, clock_offset_ns: int) -> None:
+        """Samples of any count, cut or joined into blocks of BLOCK_SAMPLES."""
+        self._check_open()
+        self._write_encoded(TELEMETRY_BLOCK_TOPIC, TELEMETRY_TOPIC,
+                            self._telemetry.add(block, int(clock_offset_ns)))
+        self._maybe_flush()
+
+    def mocap(self, block: MocapBlock, clock_offset_ns: int) -> None:
+        """Motion-capture frames of any count, cut or joined into blocks of BLOCK_SAMPLES."""
+        self._check_open()
+        self._write_encoded(MOCAP_BLOCK_TOPIC, MOCAP_TOPIC,
+                            self._mocap.add(block, int(clock_offset_ns)))
+        self._maybe_flush()
+
+    def flush(self, sync: bool = False) -> None:
+        """Write pending partial blocks, close the chunk, flush the stream (and fsync)."""
+        self._check_open()
+        self._write_encoded(TELEMETRY_BLOCK_TOPIC, TELEMETRY_TOPIC, self._telemetry.drain())
+        self._write_encoded(MOCAP_BLOCK_TOPIC, MOCAP_TOPIC, self._mocap.drain())
+        self._writer.flush()
+        if sync:
+            _fsync(self._stream)
+        self._last_flush_s = self._monotonic()
+
+    def close(self) -> None:
+        """Finish the file (summary and index) and close it if this writer opened it."""
+        if self._closed:
+            return
+        self.flush()
+        self._writer.finish()
+        self._stream.flush()
+        _fsync(self._stream)
+        self._closed = True
+        if self._owns_stream:
+            self._stream.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    # -- internals --------------------------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise UsageError("session file: already closed")
+
+    def _maybe_flush(self) -> None:
+        if self._monotonic() - self._last_flush_s >= self._flush_interval_s:
+            self.flush()
+
+    def _add(self, topic: str, messages: Iterable[Message]) -> None:
+        self._check_open()
+        channel_id = self._channel_ids[topic]
+        for log_time, payload in messages:
+            sequence = self._sequence.get(channel_id, 0)
+            self._sequence[channel_id] = sequence + 1
+            self._writer.add_message(channel_id, log_time, payload, log_time, sequence)
+
+    def _write_encoded(self, block_topic: str, sample_topic: str,
+                       encoded: tuple[list[Message], list[Message]]) -> None:
+        blocks, samples = encoded
+        self._add(block_topic, blocks)
+        self._add(sample_topic, samples)
+
+
+def _complete_metadata(metadata: dict[str, Any]) -> dict[str, Any]:
+    if not isinstance(metadata, dict):
+        raise UsageError("session file: metadata must be a mapping")
+    version = metadata.get("format_version", SESSION_FORMAT_VERSION)
+    if version != SESSION_FORMAT_VERSION:
+        raise UsageError(f"session file: this prefex writes format {SESSION_FORMAT_VERSION}, "
+                         f"not {version!r}")
+    if metadata.get("kind") not in _KINDS:
+        raise UsageError(f"session file: metadata 'kind' must be 'session' or 'validation', "
+                         f"got {metadata.get('kind')!r}")
+    if not isinstance(metadata.get("subject"), str) or not metadata["subject"]:
+        raise UsageError("session file: metadata 'subject' must be a non-empty string")
+    return {"format_version": SESSION_FORMAT_VERSION, "software": f"prefex {__version__}",
+            **metadata}
+
+
+def _metadata_record(metadata: dict[str, Any]) -> dict[str, str]:
+    """The MCAP Metadata record: a few string values any MCAP tool shows."""
+    segment = metadata.get("segment") or {}
+    record = {"format_version": str(SESSION_FORMAT_VERSION), "kind": metadata["kind"],
+              "subject": metadata["subject"], "software": str(metadata["software"]),
+              "created_utc": str(metadata.get("created_utc", "")),
+              "segment_index": str(segment.get("index", 0) if isinstance(segment, dict) else 0)}
+    return record
+
+
+def _fsync(stream: BinaryIO) -> None:
+    """fsync when the stream is a real file (a BytesIO in tests has nothing to sync)."""
+    try:
+        descriptor = stream.fileno()
+    except (AttributeError, OSError, ValueError):
+        return
+    os.fsync(descriptor)

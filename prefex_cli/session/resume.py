@@ -1,0 +1,46 @@
+"""Resuming an interrupted session: salvage its file, check it, recover its protocol.
+
+The crashed file is rewritten as a valid MCAP in place (the original bytes are kept beside it
+as ``FILE.crashed``), so every other tool opens it. The new segment is a separate file; the
+analysis joins the segments by their metadata (segment index, resumed_from).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+from ..errors import SessionFileError
+from ..log.reader import read_session
+from ..log.records import SessionData
+from ..log.salvage import salvage
+from ..protocol import ProtocolSpec, load_protocol, parse_protocol
+
+
+def prepare_resume(path: Path, protocol_path: Path | None) -> tuple[SessionData, ProtocolSpec]:
+    """Read (salvaging if needed) the session to resume and the protocol to continue it with."""
+    data = read_session(path)
+    if data.truncated:
+        backup = path.with_name(path.name + ".crashed")
+        shutil.copyfile(path, backup)
+        repaired = path.with_name(path.name + ".salvaged")
+        salvage(path, repaired)
+        os.replace(repaired, path)
+        data = read_session(path)
+    if data.kind != "session":
+        raise SessionFileError(str(path), f"is a {data.kind} file; only a learning session "
+                               "can be resumed")
+    recorded = data.metadata.get("protocol")
+    if not isinstance(recorded, dict):
+        raise SessionFileError(str(path), "holds no protocol, so it cannot be resumed")
+    spec = parse_protocol(dict(recorded), f"{path} (recorded protocol)")
+    if protocol_path is not None:
+        given = load_protocol(protocol_path)
+        if given.to_dict() != spec.to_dict():
+            raise SessionFileError(str(path), f"was recorded with another protocol than "
+                                   f"{protocol_path}; resume it without --protocol")
+    if len(data.learning) >= spec.comparisons:
+        raise SessionFileError(str(path), f"is complete ({len(data.learning)} of "
+                               f"{spec.comparisons} comparisons answered); nothing to resume")
+    return data, spec

@@ -1,0 +1,118 @@
+"""The learning session's state machine: familiarization, K comparisons, the preferred profile.
+
+Each comparison: the learner's query (A, B) is walked (A, off, B), the answer is taken while
+walking unassisted, the learner is updated and the next query computed, and the learning
+record is written (and flushed) before anything else happens. A resumed session replays the
+recorded answers into a fresh learner with the same seed (identical state) and continues at
+the next comparison.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+from ..answers import Answer
+from ..batch import Batch
+from ..learning.learner import Learner
+from ..profiles import TorqueProfile
+from ..protocol import ProtocolSpec
+from .comparison import ComparisonRunner, ParticipantFor
+from .events import LearningShown, Phase, PhaseInfo
+from .phases import PhaseDriver
+
+FAMILIARIZATION_ID = 1000
+
+
+@dataclass(frozen=True)
+class RecordedAnswer:
+    comparison: int
+    pair: tuple[int, int]
+    answer: Answer
+
+
+@dataclass(frozen=True)
+class SessionOutcome:
+    """What a learning session ended with."""
+
+    completed: bool
+    answers: tuple[RecordedAnswer, ...]
+    preferred: TorqueProfile
+    weights: dict[str, float]
+    p_best: tuple[tuple[int, float], ...]  # the top profiles by P(best), best first
+    beta_estimate: float | None
+
+
+class SessionRunner:
+    def __init__(self, protocol: ProtocolSpec, batch: Batch, learner: Learner,
+                 driver: PhaseDriver, participant_for: ParticipantFor) -> None:
+        self.protocol = protocol
+        self.batch = batch
+        self.learner = learner
+        self.driver = driver
+        self.comparisons = ComparisonRunner(driver, protocol.timing, participant_for)
+        self.answers: list[RecordedAnswer] = []
+
+    def replay(self, answers: Sequence[RecordedAnswer]) -> None:
+        """Feed answers recorded in an earlier segment into the learner (resume)."""
+        for recorded in answers:
+            self.learner.next_query()
+            self.learner.record(recorded.pair[0], recorded.pair[1], recorded.answer)
+            self.answers.append(recorded)
+
+    def familiarize(self) -> None:
+        spec = self.protocol.familiarization
+        profile = replace(spec.profile, id=FAMILIARIZATION_ID, label="familiarization")
+        skipped: list[bool] = []
+
+        def on_key(key: str) -> bool:
+            if key == "s":
+                skipped.append(True)
+                return True
+            return False
+
+        self.driver.exo.set_profile(profile)
+        self.driver.observer.notice("Familiarization: the fixed profile. Press S to skip.")
+        self.driver.run(PhaseInfo(Phase.FAMILIARIZATION, "Familiarization", 0, 0,
+                                  "familiarization profile", 0.0, 0.0), spec.duration_s, True,
+                        profile.id, on_key=on_key, stop_early=lambda: bool(skipped))
+        self.driver.exo.set_assistance(False)
+
+    def run(self) -> SessionOutcome:
+        total = self.protocol.comparisons
+        for number in range(len(self.answers) + 1, total + 1):
+            i, j = self.learner.next_query()
+            attempt = 0
+            while True:
+                result = self.comparisons.run(f"Comparison {number} of {total}", number, total,
+                                              self.batch.profiles[i], self.batch.profiles[j],
+                                              attempt)
+                if result is not None:
+                    break
+                attempt += 1
+            self._learn(number, (i, j), result.answer)
+        return self.outcome(completed=True)
+
+    def _learn(self, number: int, pair: tuple[int, int], answer: Answer) -> None:
+        """Update the belief, choose the next pair (while the person walks on), log both."""
+        started = time.perf_counter()
+        self.learner.record(pair[0], pair[1], answer)
+        upcoming = self.learner.next_query() if number < self.protocol.comparisons else None
+        compute_ms = (time.perf_counter() - started) * 1e3
+        self.answers.append(RecordedAnswer(number, pair, answer))
+        record = self.learner.snapshot()
+        record.update(comparison=number, compute_ms=round(compute_ms, 3),
+                      next_pair=None if upcoming is None else list(upcoming))
+        self.driver.writer.learning(record, self.driver.time_ns())
+        result = self.learner.result()
+        self.driver.observer.learning_updated(LearningShown(
+            number, dict(result.weights_mean), result.top_profiles, result.preferred_id,
+            result.beta_estimate))
+
+    def outcome(self, completed: bool) -> SessionOutcome:
+        result = self.learner.result()
+        return SessionOutcome(completed, tuple(self.answers),
+                              self.batch.profiles[result.preferred_id],
+                              dict(result.weights_mean), tuple(result.top_profiles),
+                              result.beta_estimate)

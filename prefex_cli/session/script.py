@@ -1,0 +1,167 @@
+"""Study scripts: a whole study day from one YAML file (``prefex run SCRIPT.yaml``).
+
+A script names the protocol, the subject, the device and the participant once, then lists
+the steps in order: ``familiarize`` (the familiarization walk, run at the start of the next
+session step), ``session``, ``rest`` (``{duration_s: N}``), ``validate`` and ``analyze``
+(``{out: DIR}``). Files go to ``out_dir`` as ``<subject>-session.mcap`` and
+``<subject>-validation.mcap``. See protocols/ramella2024-day.yaml.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable
+from contextlib import AbstractContextManager
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from ..errors import ProtocolError
+from ..log.reader import read_session
+from ..protocol import ProtocolSpec, load_protocol
+from ..yamlread import Section, load_yaml_mapping
+from .clock import Clock, RealClock, VirtualClock
+from .events import OperatorInput, SessionObserver
+from .sessions import run_session, run_validation
+from .setup import ExoSettings, ParticipantKind, ParticipantSettings, SessionSettings
+
+SCRIPT_FORMAT_VERSION = 1
+
+
+class StepKind(enum.StrEnum):
+    FAMILIARIZE = "familiarize"
+    SESSION = "session"
+    REST = "rest"
+    VALIDATE = "validate"
+    ANALYZE = "analyze"
+
+
+@dataclass(frozen=True)
+class Step:
+    kind: StepKind
+    duration_s: float = 0.0  # rest
+    out: Path | None = None  # analyze
+
+
+@dataclass(frozen=True)
+class StudyScript:
+    source: str
+    protocol: ProtocolSpec
+    out_dir: Path
+    base: SessionSettings  # subject, device, participant, clock; out is set per step
+    steps: tuple[Step, ...]
+
+    def session_path(self) -> Path:
+        return self.out_dir / f"{self.base.subject}-session.mcap"
+
+    def validation_path(self) -> Path:
+        return self.out_dir / f"{self.base.subject}-validation.mcap"
+
+
+Frontend = Callable[[SessionSettings], AbstractContextManager[tuple[SessionObserver,
+                                                                     OperatorInput]]]
+
+
+def load_script(path: Path, out_dir: Path | None = None) -> StudyScript:
+    source = str(path)
+    top = Section(source, "", load_yaml_mapping(path))
+    version = top.integer("format_version", SCRIPT_FORMAT_VERSION, minimum=1)
+    if version > SCRIPT_FORMAT_VERSION:
+        raise top.error("format_version", f"expected {SCRIPT_FORMAT_VERSION} or lower", version)
+    protocol_name = top.string("protocol")
+    protocol = load_protocol((path.parent / protocol_name).resolve()
+                             if not Path(protocol_name).is_absolute() else Path(protocol_name))
+    subject = top.string("subject")
+    directory = out_dir or Path(top.string("out_dir", f"sessions/{subject}"))
+    participant_name = top.choice("participant", [k.value for k in ParticipantKind],
+                                  "interactive")
+    sim = top.section("sim")
+    weights_raw = sim.raw("weights", None)
+    if weights_raw is not None and (not isinstance(weights_raw, list) or len(weights_raw) != 6):
+        raise sim.error("weights", "expected a list of 6 numbers", weights_raw)
+    participant = ParticipantSettings(
+        ParticipantKind(participant_name), seed=sim.integer("seed", 0, minimum=0),
+        beta=sim.number("beta", 5.0, positive=True),
+        weights=None if weights_raw is None else tuple(float(v) for v in weights_raw))
+    sim.finish()
+    key_file = top.raw("key_file", None)
+    exo = ExoSettings(top.string("exo", "sim"), None if key_file is None else Path(key_file),
+                      participant.seed)
+    fast = top.boolean("fast", False)
+    seed = top.raw("seed", None)
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+        raise top.error("seed", "expected a whole number", seed)
+    steps = _steps(top)
+    top.finish()
+    base = SessionSettings(protocol=protocol, subject=subject, out=directory / "unused.mcap",
+                           exo=exo, participant=participant, seed=seed, fast=fast)
+    return StudyScript(source, protocol, directory, base, steps)
+
+
+def _steps(top: Section) -> tuple[Step, ...]:
+    raw = top.raw("steps")
+    if not isinstance(raw, list) or not raw:
+        raise top.error("steps", "expected a non-empty list of steps", raw)
+    steps = []
+    names = ", ".join(k.value for k in StepKind)
+    for index, item in enumerate(raw):
+        where = f"steps[{index}]"
+        name, options = (item, {}) if isinstance(item, str) else _single(top, where, item)
+        if name not in {k.value for k in StepKind}:
+            raise top.error(where, f"expected one of {names}", name)
+        section = Section(top.source, where + f".{name}", options)
+        kind = StepKind(name)
+        if kind is StepKind.REST:
+            steps.append(Step(kind, duration_s=section.number("duration_s", positive=True)))
+        elif kind is StepKind.ANALYZE:
+            steps.append(Step(kind, out=Path(section.string("out", "report"))))
+        else:
+            steps.append(Step(kind))
+        section.finish()
+        if kind is StepKind.FAMILIARIZE and (index + 1 >= len(raw) or raw[index + 1]
+                                             != StepKind.SESSION.value):
+            raise top.error(where, "expected familiarize to come right before a session step",
+                            name)
+    return tuple(steps)
+
+
+def _single(top: Section, where: str, item: Any) -> tuple[str, Any]:
+    if not isinstance(item, dict) or len(item) != 1:
+        raise top.error(where, "expected a step name or {name: {options}}", item)
+    ((name, options),) = item.items()
+    return str(name), options
+
+
+def run_script(script: StudyScript, frontend: Frontend,
+               on_step: Callable[[int, Step], None] | None = None,
+               analyze: Callable[[list[Path], Path], None] | None = None) -> list[Path]:
+    """Run every step in order; returns the files written."""
+    script.out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    familiarize = False
+    clock: Clock = VirtualClock() if script.base.fast else RealClock()
+    for index, step in enumerate(script.steps):
+        if on_step is not None:
+            on_step(index, step)
+        if step.kind is StepKind.FAMILIARIZE:
+            familiarize = True
+        elif step.kind is StepKind.SESSION:
+            settings = replace(script.base, out=script.session_path(), familiarize=familiarize)
+            with frontend(settings) as (observer, keys):
+                run_session(settings, observer, keys)
+            written.append(settings.out)
+            familiarize = False
+        elif step.kind is StepKind.REST:
+            clock.sleep_until(clock.now_s() + step.duration_s)
+        elif step.kind is StepKind.VALIDATE:
+            if not script.session_path().exists():
+                raise ProtocolError(script.source, f"steps[{index}]", "expected a session "
+                                    "step before validate", show_got=False)
+            settings = replace(script.base, out=script.validation_path())
+            session = read_session(script.session_path())
+            with frontend(settings) as (observer, keys):
+                run_validation(settings, session, observer, keys)
+            written.append(settings.out)
+        elif step.kind is StepKind.ANALYZE and analyze is not None:
+            analyze(list(written), step.out or Path("report"))
+    return written

@@ -1,0 +1,90 @@
+"""Validation: the preferred profile against perturbed versions of it, in random order.
+
+The protocol's validation section gives the groups (peak torques, peak times, rise times),
+the deltas (+/-2.0 Nm, +/-7.0 %GC), the sign rule and the repeats. One comparison per group
+and repeat; the sign of each is drawn (or fixed), the order of the comparisons is shuffled,
+and within each comparison whether the preferred profile is A or B is drawn too. All draws
+come from one seeded Generator, recorded in the file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..answers import Answer
+from ..profiles import TorqueProfile
+from ..protocol import SignRule, ValidationSpec
+from .comparison import ComparisonRunner
+
+PERTURBED_ID_BASE = 2000
+
+
+@dataclass(frozen=True)
+class ValidationTrial:
+    index: int
+    group: str
+    sign: int
+    perturbed: TorqueProfile
+    preferred_first: bool
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    trial: ValidationTrial
+    answer: Answer
+
+    @property
+    def preferred_chosen(self) -> bool | None:
+        """True when the preferred profile was chosen, None for "about equal"."""
+        if self.answer is Answer.EQUAL:
+            return None
+        chose_a = self.answer is Answer.A
+        return chose_a == self.trial.preferred_first
+
+
+def plan_validation(preferred: TorqueProfile, spec: ValidationSpec,
+                    rng: np.random.Generator) -> list[ValidationTrial]:
+    """The validation comparisons, in the order they will be walked."""
+    jobs = [group for group in spec.groups for _ in range(spec.repeats)]
+    order = rng.permutation(len(jobs))
+    trials = []
+    for index, job in enumerate(order):
+        group = jobs[int(job)]
+        if spec.signs is SignRule.RANDOM:
+            sign = 1 if rng.random() < 0.5 else -1
+        else:
+            sign = 1 if spec.signs is SignRule.PLUS else -1
+        moved = preferred.perturbed(group, sign, spec.torque_delta_nm, spec.time_delta_pct)
+        perturbed = replace(moved, id=PERTURBED_ID_BASE + index)
+        trials.append(ValidationTrial(index, group, sign, perturbed, bool(rng.random() < 0.5)))
+    return trials
+
+
+def run_validation(trials: list[ValidationTrial], preferred: TorqueProfile,
+                   comparisons: ComparisonRunner) -> list[ValidationResult]:
+    driver = comparisons.driver
+    results = []
+    total = len(trials)
+    for trial in trials:
+        first, second = ((preferred, trial.perturbed) if trial.preferred_first
+                         else (trial.perturbed, preferred))
+        driver.event("validation_trial", index=trial.index, group=trial.group, sign=trial.sign,
+                     preferred_id=preferred.id, perturbed_id=trial.perturbed.id,
+                     order="preferred_first" if trial.preferred_first else "perturbed_first")
+        attempt = 0
+        while True:
+            outcome = comparisons.run(f"Validation {trial.index + 1} of {total} "
+                                      f"({trial.group})", trial.index + 1, total, first, second,
+                                      attempt)
+            if outcome is not None:
+                break
+            attempt += 1
+        result = ValidationResult(trial, outcome.answer)
+        driver.event("validation_result", index=trial.index, group=trial.group,
+                     sign=trial.sign, answer=str(outcome.answer),
+                     preferred_chosen=result.preferred_chosen)
+        driver.writer.flush()
+        results.append(result)
+    return results

@@ -21,14 +21,17 @@ Utilities (features scaled to [0, 1] with the protocol's ranges, ``FeatureSpace.
 - ``ideal``:  u = -sqrt(sum_i v_i (phi_i - phi*_i)^2), an ideal profile phi* (default: uniform
   in the scaled box) and weights v (default: ones).
 
-The walker's kinematics are fixed, so the power model's landscape is set by how each profile's
-timing meets that walker's gait: walkers of different stance-to-swing ratio prefer different
-timings. Participants see only the trials; they never see the learner's state.
+The walker's kinematics are fixed (the torque does not change the gait), so the power model's
+landscape is set by how each profile's timing meets that walker's gait, and it changes with the
+walker's stance-to-swing ratio: measured over 40 random profiles, at 1.0 PR follows mostly the
+extension peak time (later is better), at 1.5 and 1.9 mostly the flexion peak time.
+Participants see only the trials; they never see the learner's state.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -121,9 +124,13 @@ class PowerParticipant(_SoftmaxParticipant):
         if not scale > 0:
             raise UsageError(f"power participant scale must be positive, got {scale}")
         self.scale = float(scale)
+        self._ratios: weakref.WeakKeyDictionary[Trial, float] = weakref.WeakKeyDictionary()
 
     def utility(self, trial: Trial) -> float:
-        return -trial_power_ratio(trial) / self.scale
+        ratio = self._ratios.get(trial)
+        if ratio is None:
+            ratio = self._ratios[trial] = trial_power_ratio(trial)
+        return -ratio / self.scale
 
 
 def trial_power_ratio(trial: Trial) -> float:

@@ -1,14 +1,14 @@
-"""Aligning an external motion-capture recording (MVNX) to a session's device clock.
+"""Aligning an external motion-capture recording (MVNX) to a session's clock.
 
-The aligned time of a frame is ``time_s + offset_s`` on the telemetry's clock. Two steps:
+The aligned time of a frame is ``time_s + offset_s`` on the session clock (timeline.py). Two
+steps:
 
 1. Coarse. If the recording has its Unix start (MVNX ``ms``) and the session its ``origin_ns``
-   (host Unix ns at session time 0): ``offset = start_unix_s - origin_s + device_lead_s``,
-   where ``device_lead_s`` is the median of ``device_time_s - host session time`` over events
-   that carry a device time (0 without any). This needs the two computers' clocks to agree
-   (NTP) to within half a stride. Otherwise, or if the coarse guess leaves less than ten
-   seconds of overlap with the telemetry: first heel strikes (the first right-leg strike of the
-   recording is taken to be the first right-leg strike of the exoskeleton).
+   (host Unix ns at session time 0): ``offset = start_unix_s - origin_s``. This needs the two
+   computers' clocks to agree (NTP) to within half a stride. Otherwise, or if the coarse guess
+   leaves less than ten seconds of overlap with the telemetry: first heel strikes (the first
+   right-leg strike of the recording is taken to be the first right-leg strike of the
+   exoskeleton).
 2. Fine. Cross-correlation of hip flexion (motion capture) with the encoder hip angle, both
    legs, on a 100 Hz grid over the overlap, for lags within half a median stride of the coarse
    offset (a gait signal repeats every stride, so a wider search would be ambiguous). The lag
@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from ..exo.base import RIGHT, MocapBlock, TelemetryBlock
 from ..log.records import SessionData
 from .gait import contact_edges, strikes_from_flags
-from .trials import origin_ns
+from .timeline import on_session_clock
 
 GRID_HZ = 100.0
 MIN_OVERLAP_S = 10.0
@@ -41,7 +41,8 @@ class Alignment:
 
 def align_recording(mocap: MocapBlock, start_unix_ms: float | None,
                     session: SessionData) -> Alignment:
-    """The offset that puts ``mocap`` on ``session.telemetry``'s clock (module docstring)."""
+    """The offset that puts ``mocap`` on the session clock (module docstring)."""
+    session = on_session_clock(session)
     telemetry = session.telemetry
     coarse, method = _coarse(mocap, start_unix_ms, session)
     stride_s = _median_stride_s(telemetry)
@@ -58,7 +59,7 @@ def _coarse(mocap: MocapBlock, start_unix_ms: float | None,
     telemetry = session.telemetry
     origin = session.metadata.get("origin_ns")
     if start_unix_ms is not None and isinstance(origin, int | float) and len(telemetry):
-        offset = start_unix_ms / 1e3 - float(origin) / 1e9 + _device_lead_s(session)
+        offset = start_unix_ms / 1e3 - float(origin) / 1e9
         if _overlap_s(mocap, telemetry, offset) >= MIN_OVERLAP_S:
             return offset, "unix time"
     exo = strikes_from_flags(telemetry.time_s, telemetry.heel_strike[:, RIGHT])
@@ -68,13 +69,6 @@ def _coarse(mocap: MocapBlock, start_unix_ms: float | None,
     start = float(telemetry.time_s[0] - mocap.time_s[0]) if len(telemetry) and len(mocap) \
         else 0.0
     return start, "recording starts"
-
-
-def _device_lead_s(session: SessionData) -> float:
-    origin = origin_ns(session)
-    leads = [e.device_time_s - (e.time_ns - origin) / 1e9 for e in session.events
-             if e.device_time_s is not None]
-    return float(np.median(leads)) if leads else 0.0
 
 
 def _overlap_s(mocap: MocapBlock, telemetry: TelemetryBlock, offset_s: float) -> float:

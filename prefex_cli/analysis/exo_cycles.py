@@ -82,9 +82,9 @@ def leg_cycles(telemetry: TelemetryBlock, leg: int) -> LegCycles:
 
 def profile_cycles(legs: list[LegCycles]) -> dict[int, ProfileCycles]:
     """Per profile id, its assisted cycles pooled over the legs."""
-    ids = np.concatenate([leg.profile_id[leg.assisted] for leg in legs]) if legs else []
+    ids = {int(i) for leg in legs for i in np.unique(leg.profile_id[leg.assisted])}
     result = {}
-    for profile_id in sorted({int(i) for i in ids}):
+    for profile_id in sorted(ids):
         torque = _pooled(legs, "torque_measured_nm", profile_id)
         power = _pooled(legs, "power_w", profile_id)
         ratios = np.concatenate([leg.power_ratio[_of(leg, profile_id)] for leg in legs])

@@ -17,14 +17,14 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
 
-from ..profiles import FEATURE_NAMES  # noqa: E402
+from ..profiles import FEATURE_NAMES
 
 PNG_DPI = 150
-STYLE: dict[str, object] = {
+STYLE: dict[str, Any] = {
     "font.family": "DejaVu Sans",
     "font.size": 9,
     "axes.titlesize": 9.5,
@@ -66,15 +66,36 @@ def subject_color(index: int) -> str:
 
 @contextmanager
 def styled() -> Iterator[None]:
-    with plt.rc_context(STYLE):
+    with plt.rc_context(STYLE):  # type: ignore[arg-type]
         yield
 
 
+@dataclass(frozen=True)
+class Margins:
+    """Space around and between the axes grid, in inches (spaces: fractions of an axis).
+
+    Fixed margins instead of a layout engine: constrained layout measures every tick label
+    again for each saved format and costs two to three times the drawing itself.
+    """
+
+    left_in: float = 0.75
+    right_in: float = 0.2
+    bottom_in: float = 0.75
+    top_in: float = 0.35
+    wspace: float = 0.3
+    hspace: float = 0.45
+
+
 def new_figure(width_in: float, height_in: float, rows: int = 1, columns: int = 1,
-               **options: Any) -> tuple[Figure, np.ndarray]:
-    """A constrained-layout figure and its axes as a (rows, columns) array."""
-    figure, axes = plt.subplots(rows, columns, figsize=(width_in, height_in),
-                                layout="constrained", squeeze=False, **options)
+               margins: Margins = Margins(), **options: Any) -> tuple[Figure, np.ndarray]:
+    """A figure and its axes as a (rows, columns) array, laid out with ``margins``."""
+    figure, axes = plt.subplots(rows, columns, figsize=(width_in, height_in), squeeze=False,
+                                **options)
+    figure.subplots_adjust(left=margins.left_in / width_in,
+                           right=1.0 - margins.right_in / width_in,
+                           bottom=margins.bottom_in / height_in,
+                           top=1.0 - margins.top_in / height_in,
+                           wspace=margins.wspace, hspace=margins.hspace)
     return figure, axes
 
 
@@ -90,16 +111,13 @@ def grid_shape(count: int, max_columns: int = 4) -> tuple[int, int]:
 
 
 def add_source(figure: Figure, sources: Sequence[str]) -> None:
-    """A small grey line at the bottom naming the files the figure was drawn from."""
+    """A small grey line at the bottom naming the files the figure was drawn from (leave
+    about 0.25 in of bottom margin below the x labels for it)."""
     names = ", ".join(sources) if sources else "no file"
-    text = textwrap.shorten(f"Source: {names}", width=220, placeholder=" ...")
-    lines = textwrap.wrap(text, width=130)
-    figure.text(0.005, 0.004, "\n".join(lines), fontsize=6, color="0.45", ha="left",
-                va="bottom")
-    engine = figure.get_layout_engine()
-    if engine is not None:
-        engine.set(rect=(0.0, 0.025 + 0.018 * len(lines), 1.0, 1.0 - 0.025 - 0.018 *
-                         len(lines)))
+    text = textwrap.shorten(f"Source: {names}", width=240, placeholder=" ...")
+    width_chars = int(figure.get_figwidth() * 19)
+    figure.text(0.006, 0.006, "\n".join(textwrap.wrap(text, width=width_chars)), fontsize=5.5,
+                color="0.45", ha="left", va="bottom")
 
 
 def save(figure: Figure, directory: Path, name: str, title: str, caption: str) -> FigureFile:

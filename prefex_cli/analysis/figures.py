@@ -1,12 +1,16 @@
 """All report figures, in the paper's order (Fig. 3 to 9), each as PNG and SVG.
 
 Figures without data (no motion capture: no synergies; no known foot-off: no stance/swing) are
-left out, and the report says so. Fig. 6 is drawn once per subject with comparisons.
+left out, and the report says so. Fig. 6 is drawn once per subject with comparisons. Each
+figure is one :class:`FigureJob`, so an executor (a process pool) can draw them in parallel:
+drawing is most of a report's time.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass
 from pathlib import Path
 
 from .figstyle import FigureFile, styled
@@ -23,43 +27,73 @@ from .subject import SubjectMetrics
 FigureStep = Callable[[str], None]
 
 
-def render_figures(subjects: Sequence[SubjectMetrics], group: GroupMetrics, directory: Path,
-                   step: FigureStep | None = None) -> list[FigureFile]:
-    """Draw every figure into ``directory``; ``step(name)`` is called after each one."""
+@dataclass(frozen=True)
+class FigureJob:
+    kind: str  # preferred | features | weights | pairs | synergies | stance_swing | power_ratio
+    label: str
+    subject_index: int = -1  # for "pairs"
+    stem: str = ""
+
+
+def figure_jobs(subjects: Sequence[SubjectMetrics]) -> list[FigureJob]:
+    """The figures to draw, in report order."""
     if not subjects:
         return []
+    learned = [i for i, s in enumerate(subjects) if s.comparisons]
+    jobs = [FigureJob("preferred", "preferred torque and power"),
+            FigureJob("features", "final features")]
+    if learned:
+        jobs.append(FigureJob("weights", "weights over comparisons"))
+    stems = unique_stems([subjects[i] for i in learned])
+    jobs += [FigureJob("pairs", f"pairs and weights {subjects[i].subject}", i, stem)
+             for i, stem in zip(learned, stems, strict=True)]
+    jobs += [FigureJob("synergies", "synergies"), FigureJob("stance_swing", "stance/swing"),
+             FigureJob("power_ratio", "power ratio")]
+    return jobs
+
+
+def draw(job: FigureJob, subjects: Sequence[SubjectMetrics], group: GroupMetrics,
+         directory: Path) -> FigureFile | None:
+    """Draw one figure (None when it has no data)."""
     sources = source_names(subjects)
     learned = [s for s in subjects if s.comparisons]
-    drawers: list[tuple[str, Callable[[], FigureFile | None]]] = [
-        ("preferred torque and power", lambda: preferred_figure(subjects, directory, sources)),
-        ("final features", lambda: final_features_figure(subjects, directory, sources)),
-    ]
-    if learned:
-        drawers.append(("weights", lambda: weights_figure(learned, directory, sources)))
-    for subject, stem in zip(learned, unique_stems(learned), strict=True):
-        drawers.append((f"pairs {subject.subject}", _pairs(subject, directory, stem)))
-    drawers += [
-        ("synergies", lambda: synergy_figure(subjects, directory, sources)),
-        ("stance/swing", lambda: stance_swing_figure(subjects, directory, sources)),
-        ("power ratio", lambda: power_ratio_figure(subjects, group, directory, sources)),
-    ]
-    figures = []
     with styled():
-        for name, draw in drawers:
-            drawn = draw()
-            if drawn is not None:
-                figures.append(drawn)
+        if job.kind == "preferred":
+            return preferred_figure(subjects, directory, sources)
+        if job.kind == "features":
+            return final_features_figure(subjects, directory, sources)
+        if job.kind == "weights":
+            return weights_figure(learned, directory, source_names(learned))
+        if job.kind == "pairs":
+            subject = subjects[job.subject_index]
+            return pairs_figure(subject, directory, source_names([subject]), job.stem)
+        if job.kind == "synergies":
+            return synergy_figure(subjects, directory, sources)
+        if job.kind == "stance_swing":
+            return stance_swing_figure(subjects, directory, sources)
+        return power_ratio_figure(subjects, group, directory, sources)
+
+
+def render_figures(subjects: Sequence[SubjectMetrics], group: GroupMetrics, directory: Path,
+                   step: FigureStep | None = None, executor: Executor | None = None
+                   ) -> list[FigureFile]:
+    """Draw every figure into ``directory`` (in ``executor`` if given), in report order;
+    ``step(label)`` is called as each one is done."""
+    jobs = figure_jobs(subjects)
+    if executor is None:
+        drawn = []
+        for job in jobs:
+            drawn.append(draw(job, subjects, group, directory))
             if step is not None:
-                step(name)
-    return figures
-
-
-def figure_count(subjects: Sequence[SubjectMetrics]) -> int:
-    """How many drawing steps render_figures will report (for a progress bar)."""
-    if not subjects:
-        return 0
-    learned = sum(1 for s in subjects if s.comparisons)
-    return 5 + (1 + learned if learned else 0)
+                step(job.label)
+    else:
+        futures = [executor.submit(draw, job, list(subjects), group, directory) for job in jobs]
+        drawn = []
+        for job, future in zip(jobs, futures, strict=True):
+            drawn.append(future.result())
+            if step is not None:
+                step(job.label)
+    return [figure for figure in drawn if figure is not None]
 
 
 def source_names(subjects: Sequence[SubjectMetrics]) -> list[str]:
@@ -78,8 +112,3 @@ def unique_stems(subjects: Sequence[SubjectMetrics]) -> list[str]:
         stem = safe or f"subject{index + 1}"
         stems.append(stem if stem not in stems else f"{stem}_{index + 1}")
     return stems
-
-
-def _pairs(subject: SubjectMetrics, directory: Path, stem: str
-           ) -> Callable[[], FigureFile | None]:
-    return lambda: pairs_figure(subject, directory, [source_names([subject])[0]], stem)

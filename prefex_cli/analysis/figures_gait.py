@@ -9,13 +9,16 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
 
 from ..power import joint_power_w
 from .figstyle import (
     INITIAL_COLOR,
     FigureFile,
+    Margins,
     add_source,
     grid_shape,
     hide_unused,
@@ -33,7 +36,9 @@ PERCENT = CYCLE_GRID * 100.0
 
 def preferred_figure(subjects: Sequence[SubjectMetrics], directory: Path,
                      sources: Sequence[str]) -> FigureFile:
-    figure, axes = new_figure(6.5, 5.2, 2, 1, sharex=True)
+    figure, axes = new_figure(6.5, 5.2, 2, 1, Margins(left_in=0.8, right_in=1.5,
+                                                      bottom_in=0.8, top_in=0.2, hspace=0.1),
+                              sharex=True)
     torque_ax, power_ax = axes[0][0], axes[1][0]
     first = subjects[0].protocol
     initial = nominal_torque_nm(first.familiarization.profile, first)
@@ -60,7 +65,7 @@ def preferred_figure(subjects: Sequence[SubjectMetrics], directory: Path,
     torque_ax.set_ylabel("Hip torque (Nm), flexion +")
     power_ax.set_ylabel("Hip power P = ω·τ (W)")
     power_ax.set_xlabel("Gait cycle (%), 0 = heel strike")
-    figure.legend(*torque_ax.get_legend_handles_labels(), loc="outside right upper")
+    _legend_right(figure, torque_ax, 1.45)
     add_source(figure, sources)
     return save(figure, directory, "fig3_preferred_torque_power",
                 "Preferred torque and power profiles",
@@ -77,7 +82,9 @@ def synergy_figure(subjects: Sequence[SubjectMetrics], directory: Path,
     if not shown:
         return None
     rows, columns = grid_shape(len(shown))
-    figure, axes = new_figure(2.5 * columns + 1.0, 2.3 * rows + 0.3, rows, columns)
+    figure, axes = new_figure(2.4 * columns + 1.4, 2.2 * rows + 1.1, rows, columns,
+                              Margins(left_in=0.7, right_in=0.2, bottom_in=0.8, top_in=0.3,
+                                      wspace=0.35, hspace=0.6))
     last = max(c.comparison for s in shown for c in s.synergies) or 1
     colors = plt.get_cmap("viridis")
     norm = Normalize(1, max(last, 2))
@@ -91,7 +98,8 @@ def synergy_figure(subjects: Sequence[SubjectMetrics], directory: Path,
         if index % columns == 0:
             ax.set_ylabel("Knee flexion (deg)")
     hide_unused(axes, len(shown))
-    figure.colorbar(ScalarMappable(norm, colors), ax=axes, label="Comparison", shrink=0.8)
+    figure.colorbar(ScalarMappable(norm, colors), ax=axes.ravel().tolist(),
+                    label="Comparison", shrink=0.85, fraction=0.04, pad=0.03)
     add_source(figure, sources)
     return save(figure, directory, "fig7_synergies", "Hip-knee synergies",
                 "Hip against knee flexion (right leg), mean cycle of each trial of the "
@@ -104,7 +112,7 @@ def stance_swing_figure(subjects: Sequence[SubjectMetrics], directory: Path,
              if any(math.isfinite(c.stance_swing_ratio) for c in s.comparisons)]
     if not shown:
         return None
-    figure, axes = new_figure(6.5, 3.4)
+    figure, axes = new_figure(6.5, 3.4, margins=Margins(left_in=0.75, right_in=0.9))
     ax = axes[0][0]
     for index, s in shown:
         ax.plot([c.comparison for c in s.comparisons],
@@ -115,7 +123,7 @@ def stance_swing_figure(subjects: Sequence[SubjectMetrics], directory: Path,
     ax.set_ylabel("Stance / swing time ratio (–)")
     last = max(c.comparison for _, s in shown for c in s.comparisons)
     ax.set_xticks(range(1, last + 1, 1 if last <= 12 else max(1, last // 10)))
-    figure.legend(*ax.get_legend_handles_labels(), loc="outside right upper")
+    _legend_right(figure, ax, 0.85)
     sources_used = sorted({s.stance_swing_source for _, s in shown})
     add_source(figure, [*sources, f"stance/swing from {' and '.join(sources_used)}"])
     return save(figure, directory, "fig8_stance_swing", "Stance-to-swing ratios",
@@ -125,7 +133,7 @@ def stance_swing_figure(subjects: Sequence[SubjectMetrics], directory: Path,
 
 def power_ratio_figure(subjects: Sequence[SubjectMetrics], group: GroupMetrics,
                        directory: Path, sources: Sequence[str]) -> FigureFile:
-    figure, axes = new_figure(6.5, 3.4)
+    figure, axes = new_figure(6.5, 3.4, margins=Margins(left_in=0.85, top_in=0.4))
     ax = axes[0][0]
     for index, s in enumerate(subjects):
         color = subject_color(index)
@@ -137,7 +145,7 @@ def power_ratio_figure(subjects: Sequence[SubjectMetrics], group: GroupMetrics,
                 markersize=7, zorder=2, label="discarded" if index == 0 else None)
     ax.set_xticks(range(len(subjects)), [s.subject for s in subjects])
     ax.set_xlim(-0.6, len(subjects) - 0.4)
-    ax.set_ylabel("Power ratio PR = mean|P−| / mean(P+) (–)")
+    ax.set_ylabel("Power ratio PR (–)\nmean|P−| / mean(P+)")
     ax.grid(axis="x", visible=False)
     ax.set_title(describe_test(group), fontsize=8.5)
     ax.legend(loc="best")
@@ -153,3 +161,10 @@ def describe_test(group: GroupMetrics) -> str:
         return f"Wilcoxon signed-rank, chosen vs discarded: {test.status} (n = {test.n})"
     return (f"Wilcoxon signed-rank (two-sided), chosen vs discarded: p = {test.p_value:.3g}, "
             f"n = {test.n}")
+
+
+def _legend_right(figure: Figure, ax: Axes, width_in: float) -> None:
+    """The axes' legend in the figure's right margin of ``width_in`` inches, at the top."""
+    left = 1.0 - (width_in - 0.05) / figure.get_figwidth()
+    figure.legend(*ax.get_legend_handles_labels(), loc="upper left",
+                  bbox_to_anchor=(left, 0.98))

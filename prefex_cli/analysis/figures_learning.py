@@ -7,11 +7,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.lines import Line2D
 
 from ..profiles import FEATURE_LABELS, FEATURE_NAMES, FEATURE_UNITS
 from .figstyle import (
     FEATURE_COLORS,
     FigureFile,
+    Margins,
     add_source,
     grid_shape,
     hide_unused,
@@ -24,7 +27,9 @@ from .subject import SubjectMetrics
 
 def final_features_figure(subjects: Sequence[SubjectMetrics], directory: Path,
                           sources: Sequence[str]) -> FigureFile:
-    figure, axes = new_figure(7.5, 4.6, 2, 3)
+    figure, axes = new_figure(7.5, 4.6, 2, 3, Margins(left_in=0.6, right_in=0.15,
+                                                      bottom_in=0.8, top_in=0.3, wspace=0.45,
+                                                      hspace=0.6))
     space = subjects[0].protocol.features
     names = [s.subject for s in subjects]
     for index, name in enumerate(FEATURE_NAMES):
@@ -51,8 +56,9 @@ def final_features_figure(subjects: Sequence[SubjectMetrics], directory: Path,
 def weights_figure(subjects: Sequence[SubjectMetrics], directory: Path,
                    sources: Sequence[str]) -> FigureFile:
     rows, columns = grid_shape(len(subjects))
-    figure, axes = new_figure(2.6 * columns + 0.6, 2.1 * rows + 0.5, rows, columns,
-                              sharey=True)
+    figure, axes = new_figure(2.5 * columns + 0.8, 2.0 * rows + 1.3, rows, columns,
+                              Margins(left_in=0.7, right_in=0.15, bottom_in=0.8, top_in=0.8,
+                                      wspace=0.12, hspace=0.65), sharey=True)
     for index, s in enumerate(subjects):
         ax = axes[index // columns][index % columns]
         steps = [c.comparison for c in s.comparisons if c.weights_after]
@@ -69,7 +75,9 @@ def weights_figure(subjects: Sequence[SubjectMetrics], directory: Path,
             ax.set_xticks(_ticks(max(steps)))
     hide_unused(axes, len(subjects))
     handles, labels = axes[0][0].get_legend_handles_labels()
-    figure.legend(handles, labels, loc="outside upper center", ncol=3)
+    order = [0, 3, 1, 4, 2, 5]  # legend columns fill first: extension above flexion
+    figure.legend([handles[i] for i in order], [labels[i] for i in order], loc="upper center",
+                  bbox_to_anchor=(0.5, 1.0), ncol=3)
     add_source(figure, sources)
     return save(figure, directory, "fig5_weights", "Reward weights over the comparisons",
                 "Normalized weights of the reward function (belief mean) after each answer, "
@@ -78,39 +86,32 @@ def weights_figure(subjects: Sequence[SubjectMetrics], directory: Path,
 
 def pairs_figure(subject: SubjectMetrics, directory: Path, sources: Sequence[str],
                  stem: str) -> FigureFile:
-    figure, axes = new_figure(7.5, 4.6, 2, 3, sharex=True)
-    profiles = subject.profiles
+    figure, axes = new_figure(7.5, 4.9, 2, 3, Margins(left_in=0.6, right_in=0.6, bottom_in=0.8,
+                                                      top_in=0.6, wspace=0.8, hspace=0.45),
+                              sharex=True)
     steps = [c.comparison for c in subject.comparisons]
     for f, name in enumerate(FEATURE_NAMES):
         ax = axes[f // 3][f % 3]
         weights = [c.weights_after[name] if c.weights_after else np.nan
                    for c in subject.comparisons]
-        ax.plot(steps, weights, color=FEATURE_COLORS[name], marker="o", markersize=2.5,
-                label="weight after answer")
+        ax.plot(steps, weights, color=FEATURE_COLORS[name], marker="o", markersize=2.5)
         ax.set_ylim(-1.05, 1.05)
         ax.set_title(FEATURE_LABELS[name])
         if f % 3 == 0:
             ax.set_ylabel("Weight (–)")
         if f // 3 == 1:
             ax.set_xlabel("Comparison")
-        right = ax.twinx()
-        right.grid(False)
-        right.spines["right"].set_visible(True)
-        for c in subject.comparisons:
-            for position, pid in enumerate(c.pair):
-                if pid not in profiles:
-                    continue
-                chosen = c.chosen_id == pid
-                right.plot(c.comparison + (position - 0.5) * 0.25,
-                           profiles[pid].features[f], "o" if chosen else "s",
-                           markersize=4, color="black" if chosen else "none",
-                           markeredgecolor="black", markeredgewidth=0.8)
-        low = subject.protocol.features.ranges[f].low
-        high = subject.protocol.features.ranges[f].high
-        right.set_ylim(low - 0.1 * (high - low), high + 0.1 * (high - low))
-        right.set_ylabel(f"Feature ({FEATURE_UNITS[name]})", color="0.3")
         if steps:
-            ax.set_xticks(_ticks(max(steps)))
+            ax.set_xticks(_ticks(max(steps), 8))
+        _pair_values(ax.twinx(), subject, f)
+    figure.suptitle(f"{subject.subject}: profiles compared and weights learned", x=0.01,
+                    y=0.995, ha="left", fontsize=10)
+    figure.legend(handles=[
+        Line2D([], [], color="0.3", marker="o", markersize=2.5, label="weight after answer"),
+        Line2D([], [], color="black", marker="o", linestyle="none", label="chosen"),
+        Line2D([], [], color="black", marker="s", markerfacecolor="none", linestyle="none",
+               label="discarded / equal")], loc="upper right", bbox_to_anchor=(1.0, 1.0),
+        ncol=3)
     add_source(figure, sources)
     return save(figure, directory, f"fig6_pairs_{stem}",
                 f"Pairs and weights, {subject.subject}",
@@ -120,7 +121,31 @@ def pairs_figure(subject: SubjectMetrics, directory: Path, sources: Sequence[str
                 "(cf. the paper's Fig. 6).")
 
 
-def _ticks(last: int) -> list[int]:
-    step = 1 if last <= 12 else max(1, last // 10)
+def _pair_values(right: Axes, subject: SubjectMetrics, feature: int) -> None:
+    """The A and B values of one feature per comparison, chosen filled (two artists)."""
+    chosen: list[tuple[float, float]] = []
+    other: list[tuple[float, float]] = []
+    for c in subject.comparisons:
+        for position, pid in enumerate(c.pair):
+            if pid in subject.profiles:
+                point = (c.comparison + (position - 0.5) * 0.3,
+                         subject.profiles[pid].features[feature])
+                (chosen if c.chosen_id == pid else other).append(point)
+    for points, marker, face in ((chosen, "o", "black"), (other, "s", "none")):
+        if points:
+            x, y = zip(*points, strict=True)
+            right.plot(x, y, marker, markersize=4, color="black", markerfacecolor=face,
+                       markeredgewidth=0.8, linestyle="none")
+    name = FEATURE_NAMES[feature]
+    span = subject.protocol.features.ranges[feature]
+    pad = 0.1 * span.width
+    right.set_ylim(span.low - pad, span.high + pad)
+    right.set_ylabel(f"Feature ({FEATURE_UNITS[name]})", color="0.3")
+    right.grid(False)
+    right.spines["right"].set_visible(True)
+
+
+def _ticks(last: int, most: int = 12) -> list[int]:
+    step = 1 if last <= most else -(-last // most)
     return list(range(1, last + 1, step))
 

@@ -64,7 +64,8 @@ class StrikeAgreement:
     mean_dt_ms: float  # signed mean (other later than reference is positive)
 
 
-def strikes_from_flags(time_s: NDArray[np.float64], flags: NDArray[np.bool_]) -> NDArray[np.float64]:
+def strikes_from_flags(time_s: NDArray[np.float64], flags: NDArray[np.bool_]
+                       ) -> NDArray[np.float64]:
     """Times of the ticks flagged as heel strikes, shape (k,)."""
     return np.asarray(time_s, dtype=float)[np.asarray(flags, dtype=bool)]
 

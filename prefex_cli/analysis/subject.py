@@ -33,6 +33,7 @@ from .kinematics import (
 )
 from .preferred import PreferredCurve, preferred_curve
 from .session_meta import learning_summary, profiles_of, protocol_of
+from .timeline import on_session_clock
 from .trials import (
     ComparisonAnswer,
     ValidationOutcome,
@@ -95,7 +96,11 @@ class SubjectMetrics:
 
 def analyze_subject(session: SessionData | None, validations: Sequence[SessionData],
                     mocap: MocapBlock | None = None, mocap_source: str = "") -> SubjectMetrics:
-    """Per-subject metrics (method.md section 6); ``mocap`` overrides the session's stream."""
+    """Per-subject metrics (method.md section 6); ``mocap`` (on the session clock) overrides
+    the session's own motion-capture stream. Files as read (timeline.py converts their times).
+    """
+    session = on_session_clock(session) if session is not None else None
+    validations = [on_session_clock(v) for v in validations]
     primary = session if session is not None else validations[0]
     notes: list[str] = []
     spec = protocol_of(primary, notes)

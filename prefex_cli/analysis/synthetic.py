@@ -13,7 +13,7 @@ records and metadata follow docs/session-format.md (the session-file contract).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +49,7 @@ class SyntheticSubject:
     seed: int = 0
     with_mocap: bool = True
     torque: TorqueFunction | None = None  # replaces every profile's torque(phase_pct)
+    device_offset_s: float = 5.0  # the device clock reads this much ahead of session time
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,7 @@ def synthetic_session(spec: ProtocolSpec, subject: SyntheticSubject,
         "p_best_preferred": final["p_best"][final["preferred_id"]]}, float(starts[-1])))
     events.sort(key=lambda e: e.time_ns)
     metadata = _metadata(spec, subject, "session", batch.as_records(), {}, origin_ns)
-    return SessionData(path, metadata, tuple(events), tuple(learning), telemetry, mocap)
+    return _session_data(path, metadata, events, learning, telemetry, mocap, subject, origin_ns)
 
 
 def synthetic_validation(spec: ProtocolSpec, session: SessionData, subject: SyntheticSubject,
@@ -132,7 +133,21 @@ def synthetic_validation(spec: ProtocolSpec, session: SessionData, subject: Synt
                          origin_ns)
     metadata["validation"] = {"source_session": session.path, "preferred_id": preferred_id,
                               "preferred_profile": preferred.as_dict()}
-    return SessionData(path, metadata, tuple(events), (), telemetry, mocap)
+    return _session_data(path, metadata, events, [], telemetry, mocap, subject, origin_ns)
+
+
+def _session_data(path: str, metadata: dict, events: list[Event], learning: list[dict],
+                  telemetry: TelemetryBlock, mocap: MocapBlock, subject: SyntheticSubject,
+                  origin_ns: int) -> SessionData:
+    """Telemetry on the device clock (session time + offset), log times on the host's."""
+    offset = subject.device_offset_s
+    events = [replace(e, device_time_s=None if e.device_time_s is None
+                      else e.device_time_s + offset) for e in events]
+    return SessionData(
+        path, metadata, tuple(sorted(events, key=lambda e: e.time_ns)), tuple(learning),
+        replace(telemetry, time_s=telemetry.time_s + offset), mocap,
+        telemetry_log_time_ns=origin_ns + np.round(telemetry.time_s * 1e9).astype(np.int64),
+        mocap_log_time_ns=origin_ns + np.round(mocap.time_s * 1e9).astype(np.int64))
 
 
 def _pairs(rng: np.random.Generator, size: int, count: int) -> list[tuple[int, int]]:

@@ -1,10 +1,9 @@
 """What was walked when, and what was answered: trial windows, answers, validation outcomes.
 
-Read from a session's events (the contract in docs/session-format.md). Event times are host
-log times; telemetry times are device times. An event's device time is its ``device_time_s``
-when the runner recorded one, else ``(time_ns - origin_ns) / 1e9`` with the metadata's
-``origin_ns`` (host ns at session time 0), which is the device time when the device clock
-starts with the session (the simulator does).
+Read from a session's events (the contract in docs/session-format.md). All analysis times are
+on the session clock: seconds since the metadata's ``origin_ns`` (host ns at session time 0),
+from host log times, the one axis events, telemetry and motion capture share (timeline.py puts
+the signals on it). Device times are not used: a restarted device may restart its clock.
 """
 
 from __future__ import annotations
@@ -21,7 +20,7 @@ ANSWERS = ("A", "B", "equal")
 
 @dataclass(frozen=True)
 class TrialWindow:
-    """One assisted walk with one profile, in device time (s)."""
+    """One assisted walk with one profile, on the session clock (s)."""
 
     comparison: int  # 1-based; 0 for familiarization (validation: the validation index + 1)
     phase: str  # familiarization | trial_a | trial_b
@@ -54,9 +53,7 @@ class ValidationOutcome:
 
 
 def event_time_s(event: Event, origin_ns: int) -> float:
-    """The event's time on the device clock (see the module docstring)."""
-    if event.device_time_s is not None:
-        return float(event.device_time_s)
+    """The event's time on the session clock (s since ``origin_ns``)."""
     return (event.time_ns - origin_ns) / 1e9
 
 

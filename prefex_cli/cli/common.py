@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -14,7 +15,7 @@ from rich.console import Console
 from ..errors import PrefexError, UsageError
 from ..protocol import ProtocolSpec, load_protocol
 
-console = Console(highlight=False)
+console = Console(highlight=False, soft_wrap=True)
 err_console = Console(stderr=True, highlight=False)
 
 T = TypeVar("T")
@@ -47,8 +48,24 @@ def user_errors() -> Iterator[None]:
 
 
 def run(func: Callable[[], T]) -> T:
-    with user_errors():
+    with user_errors(), _terminate_as_interrupt():
         return func()
+
+
+@contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM and SIGHUP (a closed terminal) take the Ctrl-C path: assistance off first,
+    the session file closed cleanly."""
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def protocol_option(path: Path | None) -> ProtocolSpec:

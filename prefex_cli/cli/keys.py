@@ -14,12 +14,13 @@ import sys
 import termios
 import tty
 from types import TracebackType
+from typing import Any
 
 
 class TerminalKeys:
     def __init__(self, fd: int | None = None) -> None:
         self.fd = sys.stdin.fileno() if fd is None else fd
-        self._saved: list | None = None  # type: ignore[type-arg]
+        self._saved: Any = None
         self._closed = False
 
     def __enter__(self) -> TerminalKeys:

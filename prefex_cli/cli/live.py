@@ -15,12 +15,19 @@ import numpy as np
 from rich.console import Console, Group
 from rich.live import Live
 from rich.panel import Panel
-from rich.progress_bar import ProgressBar
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 from rich.text import Text
 
 from ..exo.base import LinkState, TelemetryBlock
-from ..session.events import KEY_HELP, AnswerShown, LearningShown, PhaseInfo
+from ..session.events import (
+    KEY_HELP,
+    AnswerShown,
+    LearningShown,
+    NullObserver,
+    Phase,
+    PhaseInfo,
+)
 
 _BARS = "▁▂▃▄▅▆▇█"
 _HISTORY = 240  # points kept for the sparklines (about 4.8 s at 50 points per second)
@@ -30,7 +37,7 @@ def sparkline(values: np.ndarray, low: float, high: float) -> str:
     if values.size == 0:
         return ""
     scaled = np.clip((values - low) / max(high - low, 1e-9), 0.0, 1.0)
-    return "".join(_BARS[int(round(v * (len(_BARS) - 1)))] for v in scaled)
+    return "".join(_BARS[round(v * (len(_BARS) - 1))] for v in scaled)
 
 
 class LiveDisplay:
@@ -51,6 +58,7 @@ class LiveDisplay:
         self.notices: deque[str] = deque(maxlen=3)
         self._live = Live(console=console, auto_refresh=False, transient=False)
         self._last_draw = 0.0
+        self._sample_count = 0
 
     def __enter__(self) -> LiveDisplay:
         self._live.__enter__()
@@ -63,8 +71,6 @@ class LiveDisplay:
     # -- SessionObserver ----------------------------------------------------------------------
 
     def phase_started(self, info: PhaseInfo) -> None:
-        if self.info is None or info.comparison != self.info.comparison:
-            self.answer = None
         self.info = info
         self._draw(force=True)
 
@@ -72,9 +78,11 @@ class LiveDisplay:
         self.now_s = now_s
         self.link = link
         if len(block):
-            step = max(1, len(block) // 5)  # about 50 points per second at 500 Hz
-            self.torque.extend(block.torque_measured_nm[::step, 0].tolist())
-            self.angle.extend(block.hip_angle_deg[::step, 0].tolist())
+            step = 20  # 25 points per second at 500 Hz: the sparkline spans about 2.4 s
+            start = (-self._sample_count) % step
+            self.torque.extend(block.torque_measured_nm[start::step, 0].tolist())
+            self.angle.extend(block.hip_angle_deg[start::step, 0].tolist())
+            self._sample_count += len(block)
             self.phase_pct = float(block.phase_pct[-1, 0])
         self._draw()
 
@@ -110,8 +118,9 @@ class LiveDisplay:
                                                                        "magenta"))
             if info.attempt:
                 head.append(f"  (repeat {info.attempt})", style="yellow")
-            parts += [head, ProgressBar(total=duration, completed=duration - remaining,
-                                        width=self.width)]
+            filled = round(self.width * (duration - remaining) / duration)
+            parts += [head, Text("━" * filled + "╺" + "─" * (self.width - filled),
+                                 style="cyan")]
         torque, angle = np.array(self.torque), np.array(self.angle)
         parts.append(Text(f"torque (right) {sparkline(torque[-self.width:], -10, 10)} "
                           f"{torque[-1] if torque.size else 0:+5.1f} Nm"))
@@ -135,11 +144,42 @@ class LiveDisplay:
 
     @staticmethod
     def _learning_table(shown: LearningShown) -> Table:
-        table = Table(title=f"after comparison {shown.comparison}", box=None, pad_edge=False)
-        table.add_column("feature")
-        table.add_column("weight", justify="right")
-        for name, weight in shown.weights.items():
-            table.add_row(name, f"{weight:+.2f}")
+        """Weights in two rows (extension, flexion) and the top profiles: compact on purpose,
+        so the panel fits a small terminal."""
+        table = Table(title=f"weights after comparison {shown.comparison}", box=None,
+                      pad_edge=False, title_justify="left")
+        for column in ("", "peak torque", "peak time", "rise time"):
+            table.add_column(column, justify="right" if column else "left")
+        weights = list(shown.weights.values())
+        table.add_row("extension", *(f"{w:+.2f}" for w in weights[:3]))
+        table.add_row("flexion", *(f"{w:+.2f}" for w in weights[3:]))
         top = ", ".join(f"#{i} {p:.0%}" for i, p in list(shown.top)[:3])
         table.caption = f"preferred #{shown.preferred_id}; P(best): {top}"
+        table.caption_justify = "left"
         return table
+
+
+class FastProgress(NullObserver):
+    """A progress bar over the comparisons of a session on the virtual clock."""
+
+    def __init__(self, console: Console, subject: str) -> None:
+        self._progress = Progress(TextColumn("{task.description}"), BarColumn(),
+                                  MofNCompleteColumn(), TimeElapsedColumn(), console=console,
+                                  transient=True)
+        self._subject = subject
+        self._task = self._progress.add_task(f"{subject}: starting", total=None)
+        self._done: set[tuple[int, int]] = set()
+
+    def __enter__(self) -> FastProgress:
+        self._progress.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._progress.__exit__(None, None, None)
+
+    def phase_started(self, info: PhaseInfo) -> None:
+        description = f"{self._subject}: {info.title}"
+        self._progress.update(self._task, total=info.total or None, description=description)
+        if info.phase is Phase.ANSWER and (info.comparison, info.attempt) not in self._done:
+            self._done.add((info.comparison, info.attempt))
+            self._progress.update(self._task, completed=len({c for c, _ in self._done}))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from .. import __version__
-from . import batch_cmd, protocol_cmd, run_cmd, session_cmd
+from . import batch_cmd, exo_cmd, inspect_cmd, protocol_cmd, run_cmd, session_cmd
 from .common import set_debug
 
 app = typer.Typer(
@@ -36,7 +36,7 @@ def _root(
     set_debug(debug)
 
 
-for module in (batch_cmd, protocol_cmd, session_cmd, run_cmd):
+for module in (batch_cmd, protocol_cmd, session_cmd, run_cmd, inspect_cmd, exo_cmd):
     module.register(app)
 
 

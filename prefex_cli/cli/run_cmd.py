@@ -16,7 +16,8 @@ def register(app: typer.Typer) -> None:
 
 
 def run_study(
-    script: Path = typer.Argument(..., help="The study script (see protocols/ramella2024-day.yaml)."),
+    script: Path = typer.Argument(..., help="The study script (for example "
+                                  "protocols/ramella2024-day.yaml)."),
     out_dir: Path | None = typer.Option(None, "--out-dir", help="Where the session files go "
                                         "(default: the script's out_dir)."),
 ) -> None:

@@ -13,14 +13,14 @@ from ..errors import UsageError
 from ..log.reader import read_session
 from ..profiles import FEATURE_NAMES, FEATURE_UNITS
 from ..protocol import ProtocolSpec, load_protocol
-from ..session.events import NoInput, NullObserver, OperatorInput, SessionObserver
+from ..session.events import NoInput, OperatorInput, SessionObserver
 from ..session.resume import prepare_resume
 from ..session.runner import SessionOutcome
 from ..session.sessions import ValidationOutcome, run_session, run_validation
 from ..session.setup import ExoSettings, ParticipantKind, ParticipantSettings, SessionSettings
 from .common import console, parse_floats, protocol_option, run
 from .keys import TerminalKeys
-from .live import LiveDisplay
+from .live import FastProgress, LiveDisplay
 
 EXO_HELP = "sim (the built-in simulator) or tcp://HOST:PORT (a device running the prefex wire "\
     "protocol)."
@@ -149,9 +149,8 @@ def _settings(spec: ProtocolSpec, subject: str, out: Path, exo: str, key_file: P
 def frontend(settings: SessionSettings) -> Iterator[tuple[SessionObserver, OperatorInput]]:
     """The live display and the keyboard for real-time sessions; nothing for --fast ones."""
     if settings.fast and settings.participant.simulated:
-        console.print(f"Running {settings.protocol.comparisons} comparisons on the virtual "
-                      "clock...", markup=False)
-        yield NullObserver(), NoInput()
+        with FastProgress(console, settings.subject) as progress:
+            yield progress, NoInput()
         return
     if settings.fast:
         raise UsageError("--fast needs a simulated participant (--participant sim:...): a "

@@ -240,6 +240,8 @@ class Controller:
         if profile is None:
             return np.zeros_like(phases)
         known = np.isfinite(phases)
+        if known.all():
+            return profile.torque_nm(phases, self.shape)
         torque = profile.torque_nm(np.where(known, phases, 0.0), self.shape)
         return np.where(known, torque, 0.0)
 
@@ -267,6 +269,10 @@ def _slew(target: NDArray[np.float64], previous: NDArray[np.float64], step: floa
 
     Vectorized where y tracks x (the usual case); a Python loop only while the limit binds.
     """
+    if envelope is None:
+        jumps = np.abs(np.diff(target, axis=0, prepend=previous[None, :]))
+        if not np.any(jumps > step):  # the usual case: the rate limit does not bind
+            return target
     out = target.copy()
     for leg in range(target.shape[1]):
         x = target[:, leg]

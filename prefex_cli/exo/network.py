@@ -16,6 +16,7 @@ reconnection) and return without error, since the device is already ramping to z
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import threading
 import time
@@ -35,9 +36,6 @@ from .capabilities import check_device
 from .channel import Channel, HostHandshake, open_host_channel
 from .clock_sync import ClockOffsetFilter, round_trip
 from .messages import (
-    HEEL_STRIKE_LEFT,
-    HEEL_STRIKE_RIGHT,
-    SAMPLE_DTYPE,
     Ack,
     Assist,
     DeviceHello,
@@ -51,6 +49,7 @@ from .messages import (
     State,
     Telemetry,
 )
+from .telemetry_inbox import TelemetryInbox
 from .wire import WIRE_VERSION, ErrorCode, MessageType, ProtocolViolation
 
 TelemetryListener = Callable[[NDArray[np.void], float], None]
@@ -116,13 +115,11 @@ class NetworkExo:
         self._lock = threading.Lock()
         self._channel: Channel | None = None
         self._pending: dict[int, _Reply] = {}
-        self._chunks: list[NDArray[np.void]] = []
+        self._inbox = TelemetryInbox()
         self._events: list[LinkEvent] = []
         self._offset = ClockOffsetFilter()
         self._device_state = DeviceState.SAFE
         self._last_receive_s = 0.0
-        self._next_index: int | None = None
-        self.lost_samples = 0
         self._profile: TorqueProfile | None = None
         self._stop = threading.Event()
         self._heartbeats_paused = threading.Event()
@@ -157,9 +154,7 @@ class NetworkExo:
 
     def read_telemetry(self) -> TelemetryBlock:
         with self._lock:
-            chunks, self._chunks = self._chunks, []
-        samples = np.concatenate(chunks) if chunks else np.zeros(0, dtype=SAMPLE_DTYPE)
-        return telemetry_block(samples)
+            return self._inbox.take()
 
     def link_state(self) -> LinkState:
         with self._lock:
@@ -171,9 +166,7 @@ class NetworkExo:
     def rearm(self) -> None:
         if self.link_state() is LinkState.LOST:
             raise LinkLost(f"cannot re-arm the exoskeleton at {self.address}: the link is lost")
-        if self._command(Empty(), "re-arm", MessageType.REARM):
-            with self._lock:
-                self._device_state = DeviceState.ARMED
+        self._command(Empty(), "re-arm", MessageType.REARM)  # its STATE comes before the ACK
 
     def safe_stop(self) -> None:
         self._command(Empty(), "safe stop", MessageType.SAFE_STOP)
@@ -181,10 +174,8 @@ class NetworkExo:
     def close(self) -> None:
         if self._stop.is_set():
             return
-        try:
+        with contextlib.suppress(PrefexError):
             self.safe_stop()
-        except PrefexError:
-            pass
         self._stop.set()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
@@ -194,6 +185,12 @@ class NetworkExo:
             channel.close()
 
     # --- beyond the interface ---------------------------------------------------------------
+
+    @property
+    def lost_samples(self) -> int:
+        """Samples the device sent that never arrived (index gaps, e.g. across a reconnect)."""
+        with self._lock:
+            return self._inbox.lost_samples
 
     @property
     def clock_offset_s(self) -> float:
@@ -268,6 +265,8 @@ class NetworkExo:
     def _adopt(self, handshake: HostHandshake, kind: str) -> None:
         device = handshake.device
         with self._lock:
+            for kind_, message in self._inbox.reconnected(device.device_time_s):
+                self._event(kind_, message)
             self._offset.reset()
             self._offset.add(round_trip(handshake.hello_sent_s, device.device_time_s,
                                         device.device_time_s, handshake.hello_received_s))
@@ -340,26 +339,10 @@ class NetworkExo:
         return True
 
     def _take_samples(self, samples: NDArray[np.void], receipt_s: float) -> None:
-        if len(samples) == 0:
-            return
-        indices = samples["sample_index"].astype(np.int64)
         with self._lock:
-            expected = self._next_index
-            if expected is not None and indices[0] > expected:
-                missing = int(indices[0] - expected)
-                self.lost_samples += missing
-                self._event("telemetry_gap", f"{missing} samples missing before sample index "
-                            f"{indices[0]}")
-            elif expected is not None and indices[0] < expected:
-                self._event("device_restarted", f"sample index went back from {expected} to "
-                            f"{indices[0]}")
-            inner = np.diff(indices) - 1
-            if np.any(inner != 0):
-                self.lost_samples += int(np.sum(np.clip(inner, 0, None)))
-                self._event("telemetry_gap", "samples missing inside a telemetry batch")
-            self._next_index = int(indices[-1]) + 1
-            self._chunks.append(samples)
-        if self._listener is not None:
+            for kind, message in self._inbox.add(samples):
+                self._event(kind, message)
+        if self._listener is not None and len(samples):
             self._listener(samples, receipt_s)
 
     def _drop(self, channel: Channel, reason: str) -> None:
@@ -396,23 +379,6 @@ class NetworkExo:
     def _event(self, kind: str, message: str) -> None:
         """Record an event; the caller holds ``_lock``."""
         self._events.append(LinkEvent(self._clock.now_s(), kind, message))
-
-
-def telemetry_block(samples: NDArray[np.void]) -> TelemetryBlock:
-    """Wire samples (SAMPLE_DTYPE) as a TelemetryBlock in device time."""
-    flags = samples["flags"]
-    heel = np.stack([(flags & HEEL_STRIKE_RIGHT) != 0, (flags & HEEL_STRIKE_LEFT) != 0], axis=1)
-
-    def column(name: str) -> NDArray[np.float64]:
-        return np.asarray(samples[name], dtype=np.float64)
-
-    return TelemetryBlock(
-        time_s=column("device_time_s"), hip_angle_deg=column("hip_angle_deg"),
-        hip_velocity_deg_s=column("hip_velocity_deg_s"),
-        torque_command_nm=column("torque_command_nm"),
-        torque_measured_nm=column("torque_measured_nm"), phase_pct=column("phase_pct"),
-        heel_strike=heel.reshape(-1, 2), assistance=column("assistance"),
-        profile_id=np.asarray(samples["profile_id"], dtype=np.int32))
 
 
 def _refused(address: str, what: str, error: Error) -> DeviceError:

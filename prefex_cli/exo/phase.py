@@ -13,8 +13,13 @@ Method (heel strike from the hip angle plus the previous stride time):
    can never yield a false maximum.
 3. The hip's maximum flexion comes in late swing, a fixed fraction of the stride before heel
    strike (``max_to_heel_strike_pct``, 11.2 %GC on the normative cycle, which the walker keeps
-   for every stance-to-swing ratio; see gait_model). Stride time ``T`` = the interval between the
-   last two maxima (if in [0.4, 3] s; the prior ``prior_stride_s`` until then). The heel strike
+   for every stance-to-swing ratio; see gait_model). Stride time ``T`` = the mean of the last
+   ``strides_averaged`` (3) intervals between maxima in [0.4, 3] s (the prior ``prior_stride_s``
+   until the first); an interval off the mean by more than ``restart_fraction`` (8 %, about
+   four standard deviations of stride-to-stride variability) restarts the mean from it, so a
+   change of pace is followed within a stride while normal variability is averaged out
+   (strides vary independently, so the recent mean predicts the next better than the last
+   interval alone). The heel strike
    is predicted at ``t_max + max_to_heel_strike_pct / 100 * T`` (usually a few ticks after the
    maximum is confirmed: the detection is causal and the event is flagged at the first tick at
    or after the predicted time, or at once if that time has passed).
@@ -51,6 +56,8 @@ class PhaseEstimatorConfig:
     hysteresis_deg: float = 0.25
     min_amplitude_deg: float = 10.0
     max_to_heel_strike_pct: float = 100.0 * (1.0 - gait_model.HIP_MAXIMUM_FRACTION)
+    strides_averaged: int = 3
+    restart_fraction: float = 0.08
 
     def __post_init__(self) -> None:
         if not (self.rate_hz > 0 and 0 < self.cutoff_hz < self.rate_hz / 2):
@@ -58,6 +65,8 @@ class PhaseEstimatorConfig:
         if not _STRIDE_BOUNDS_S[0] <= self.prior_stride_s <= _STRIDE_BOUNDS_S[1]:
             raise UsageError(f"phase estimator: prior stride time must be in "
                              f"{list(_STRIDE_BOUNDS_S)} s, got {self.prior_stride_s}")
+        if self.strides_averaged < 1 or not self.restart_fraction > 0:
+            raise UsageError("phase estimator: strides_averaged >= 1 and restart_fraction > 0")
         if self.hysteresis_deg <= 0 or self.min_amplitude_deg <= 0:
             raise UsageError("phase estimator: hysteresis and minimum amplitude must be positive")
 
@@ -85,6 +94,7 @@ class _LegEstimator:
         self._last_minimum = math.nan
         self._last_maximum_s = math.nan
         self._stride_s = config.prior_stride_s
+        self._intervals: tuple[float, ...] = ()
         self._anchor: tuple[float, float] | None = None  # (heel strike time, stride time)
         self._pending: tuple[float, float] | None = None
 
@@ -137,10 +147,19 @@ class _LegEstimator:
         peak_s = self._extreme_time_s - self.config.delay_s
         interval = peak_s - self._last_maximum_s
         if _STRIDE_BOUNDS_S[0] <= interval <= _STRIDE_BOUNDS_S[1]:
-            self._stride_s = interval
+            self._stride_s = self._update_stride(interval)
         self._last_maximum_s = peak_s
         return (peak_s + self.config.max_to_heel_strike_pct / 100.0 * self._stride_s,
                 self._stride_s)
+
+    def _update_stride(self, interval_s: float) -> float:
+        """Mean of the last ``strides_averaged`` intervals, restarted on a large change."""
+        config = self.config
+        if (self._intervals and abs(interval_s - self._stride_s)
+                > config.restart_fraction * self._stride_s):
+            self._intervals = ()
+        self._intervals = (*self._intervals, interval_s)[-config.strides_averaged:]
+        return sum(self._intervals) / len(self._intervals)
 
     def step(self, times: NDArray[np.float64],
              angle_deg: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:

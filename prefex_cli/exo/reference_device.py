@@ -111,7 +111,8 @@ class ReferenceDevice:
         return self.clock.now_s() - self.last_heartbeat_s > self.heartbeat_timeout_s
 
     def apply(self, frame: Frame, message: Message) -> list[Message]:
-        """The replies to one host command (ACK or ERROR, then a STATE if it changed)."""
+        """The replies to one host command: STATE then ACK (so the host knows the new state
+        when the ACK arrives), or ERROR alone."""
         kind = frame.message_type
         with self.lock:
             if kind is MessageType.SET_PROFILE and isinstance(message, SetProfile):
@@ -124,10 +125,10 @@ class ReferenceDevice:
                                    f"{self.heartbeat_timeout_s * 1000:.0f} ms: not re-armed")]
                 self.exo.rearm()
                 self._reason = StateReason.REARMED
-                return [Ack(frame.sequence, int(kind)), self.state_report()]
+                return [self.state_report(), Ack(frame.sequence, int(kind))]
             if kind is MessageType.SAFE_STOP and isinstance(message, Empty):
                 self.fault(StateReason.HOST_SAFE_STOP, "safe stop asked by the host")
-                return [Ack(frame.sequence, int(kind)), self.state_report()]
+                return [self.state_report(), Ack(frame.sequence, int(kind))]
         raise ProtocolViolation(ErrorCode.UNEXPECTED_MESSAGE, f"{kind.name} is not a host "
                                 "command")
 
@@ -137,26 +138,26 @@ class ReferenceDevice:
             self.exo.set_profile(profile)
         except PrefexError as exc:
             return [_error(frame, ErrorCode.INVALID_PROFILE, str(exc))]
-        return [Ack(frame.sequence, int(frame.message_type)),
-                self.state_report(StateReason.COMMAND)]
+        return [self.state_report(StateReason.COMMAND),
+                Ack(frame.sequence, int(frame.message_type))]
 
     def _assist(self, frame: Frame, message: Assist) -> list[Message]:
         if message.on and self.state is DeviceState.SAFE:
             return [_error(frame, ErrorCode.SAFE_STATE, "the device is in its safe state "
                            f"({self._reason.name.lower()}): send REARM first")]
         self.exo.set_assistance(message.on)
-        return [Ack(frame.sequence, int(frame.message_type)),
-                self.state_report(StateReason.COMMAND)]
+        return [self.state_report(StateReason.COMMAND),
+                Ack(frame.sequence, int(frame.message_type))]
 
     def fault(self, reason: StateReason, detail: str) -> bool:
-        """Ramp to zero and enter SAFE; True if the device was armed (a new fault)."""
+        """Ramp to zero and enter SAFE; True (and a FaultRecord) if the device was armed."""
         with self.lock:
-            was_armed = self.state is DeviceState.ARMED
+            if self.state is DeviceState.SAFE:
+                return False
             self.exo.safe_stop()
-            if was_armed:
-                self._reason = reason
+            self._reason = reason
             self.faults.append(FaultRecord(self.clock.now_s(), reason, detail))
-            return was_armed
+            return True
 
     def telemetry(self) -> NDArray[np.void]:
         """Every tick since the previous call, as wire samples (kept in the history too)."""

@@ -7,8 +7,8 @@ Every control tick i (time i / control_rate_hz, 500 Hz) and leg:
     velocity       w_i  = 2nd-order Butterworth (velocity_cutoff_hz) of (q_i - q_{i-1}) f_s
     phase, heel strike  = PhaseEstimator(q)            (hip encoder angle only)
     commanded      u_i  = Controller.command(t_i, phase)
-    measured       m_i  = a m_{i-1} + (1 - a) u_i + e_i,  a = exp(-dt / actuator_time_constant_s),
-                          e_i ~ N(0, torque_noise_nm^2)
+    measured       m_i  = l_i + e_i,  l_i = a l_{i-1} + (1 - a) u_i  (first-order actuator lag),
+                          a = exp(-dt / actuator_time_constant_s),  e_i ~ N(0, torque_noise_nm^2)
 
 plus a 100 Hz motion-capture stream of the walker's true angles (with IMU noise) and foot
 contacts. All filters carry their state and every random draw is made in tick order from its
@@ -18,14 +18,23 @@ seed gives the same telemetry.
 Lazy catch-up: ``advance_to(t_s)`` simulates every tick up to ``t_s`` in vectorized blocks
 (at most ``max_block_s`` each); every interface method first advances to ``clock.now_s()``, so a
 session on the VirtualClock just sleeps on the clock and the device keeps up. On the RealClock a
-:class:`RealTimeDriver` advances the device every tick; both take the same lock and code path.
+:class:`RealTimeDriver` advances the device every tick; both take the same lock and code path,
+and every tick's lateness on the wall clock is recorded (``lateness``).
+
+The sensor side (walker, encoder, velocity, phase estimation, mocap) does not depend on the
+torque (the walker's kinematics are fixed), so it is computed ahead in chunks of
+``sensor_block_s`` (default 1 s on a virtual clock, 20 ms on the wall clock) and only the
+controller and actuator run block by block up to the asked time; the result is the same.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,6 +50,8 @@ from .phase import PhaseEstimator, PhaseEstimatorConfig
 from .walker import GroundTruth, SimulatedMocap, Walker, WalkerParams
 
 DEVICE_PROTOCOL_VERSION = 1
+_SWITCH_INTERVAL_S = 0.0005
+_REALTIME_PRIORITY = 10
 
 
 @dataclass(frozen=True)
@@ -61,6 +72,27 @@ class SensorSpec:
             raise UsageError("encoder resolution and actuator time constant must be positive")
 
 
+@dataclass(frozen=True, eq=False)
+class _Sensed:
+    """The sensor side of consecutive ticks: (n,) times, (n, 2) the rest."""
+
+    time_s: NDArray[np.float64]
+    hip_angle_deg: NDArray[np.float64]
+    hip_velocity_deg_s: NDArray[np.float64]
+    phase_pct: NDArray[np.float64]
+    heel_strike: NDArray[np.bool_]
+
+    def part(self, start: int, stop: int) -> _Sensed:
+        return _Sensed(*(getattr(self, f.name)[start:stop] for f in fields(self)))
+
+    def after(self, start: int) -> _Sensed:
+        return self.part(start, len(self.time_s))
+
+    def join(self, other: _Sensed) -> _Sensed:
+        return _Sensed(*(np.concatenate([getattr(self, f.name), getattr(other, f.name)])
+                         for f in fields(self)))
+
+
 class SimulatedExo:
     """An eWalk-like hip exoskeleton on a simulated walker (implements ``Exoskeleton``).
 
@@ -69,7 +101,7 @@ class SimulatedExo:
 
     def __init__(self, protocol: ProtocolSpec, clock: Clock, walker: WalkerParams | None = None,
                  seed: int = 0, sensors: SensorSpec = SensorSpec(),
-                 max_block_s: float = 1.0) -> None:
+                 max_block_s: float = 1.0, sensor_block_s: float | None = None) -> None:
         self.protocol = protocol
         self.clock = clock
         self.sensors = sensors
@@ -93,10 +125,18 @@ class SimulatedExo:
         self._actuator_zi = np.zeros((1, 2))
         self._previous_angle: NDArray[np.float64] | None = None
         self._next_tick = 0
+        if sensor_block_s is None:  # small chunks on the wall clock keep every tick short
+            sensor_block_s = 1.0 if clock.is_virtual else 0.02
+        self._sensor_block_ticks = max(1, round(sensor_block_s * self.rate_hz))
+        self._buffer: _Sensed | None = None
+        self._sensed_stop = 0
         self._telemetry: list[TelemetryBlock] = []
         self._frames: list[MocapBlock] = []
+        self._pending_frames: list[MocapBlock] = []
         self._closed = False
         self.lock = threading.RLock()
+        #: Tick lateness on the wall clock (None on a virtual clock): computed minus nominal.
+        self.lateness: LatenessRecord | None = None if clock.is_virtual else LatenessRecord()
 
     # --- simulation ------------------------------------------------------------------------
 
@@ -113,10 +153,43 @@ class SimulatedExo:
             while self._next_tick <= last:
                 stop = min(last + 1, self._next_tick + self._max_block_ticks)
                 self._simulate(self._next_tick, stop)
+                if self.lateness is not None:
+                    self.lateness.record(self.clock.now_s()
+                                         - np.arange(self._next_tick, stop) / self.rate_hz)
                 self._next_tick = stop
             return self._next_tick - start
 
     def _simulate(self, first: int, stop: int) -> None:
+        """Controller and actuator for ticks [first, stop), on the sensors' precomputed output."""
+        sensed = self._sensed(first, stop)
+        command = self.controller.command(sensed.time_s, sensed.phase_pct)
+        lagged, self._actuator_zi = signal.lfilter([1.0 - self._lag], [1.0, -self._lag],
+                                                   command.torque_nm, axis=0,
+                                                   zi=self._actuator_zi)
+        noise = self.sensors.torque_noise_nm * self._torque_rng.standard_normal((stop - first, 2))
+        self._telemetry.append(TelemetryBlock(
+            time_s=sensed.time_s, hip_angle_deg=sensed.hip_angle_deg,
+            hip_velocity_deg_s=sensed.hip_velocity_deg_s, torque_command_nm=command.torque_nm,
+            torque_measured_nm=np.asarray(lagged) + noise, phase_pct=sensed.phase_pct,
+            heel_strike=sensed.heel_strike, assistance=command.gain,
+            profile_id=command.profile_id))
+        self._release_frames(float(sensed.time_s[-1]))
+
+    def _sensed(self, first: int, stop: int) -> _Sensed:
+        """The sensor side of ticks [first, stop): it does not depend on the torque (the
+        walker's kinematics are fixed), so it is computed ahead in chunks of ``sensor_block_s``,
+        which changes nothing in the result but the cost."""
+        while self._sensed_stop < stop:  # the buffer holds ticks [first, _sensed_stop)
+            chunk = self._sense(self._sensed_stop, self._sensed_stop + self._sensor_block_ticks)
+            self._buffer = chunk if self._buffer is None else self._buffer.join(chunk)
+            self._sensed_stop += self._sensor_block_ticks
+        if self._buffer is None:
+            raise DeviceError("internal: no sensor data buffered")
+        taken = self._buffer.part(0, stop - first)
+        self._buffer = self._buffer.after(stop - first)
+        return taken
+
+    def _sense(self, first: int, stop: int) -> _Sensed:
         times = np.arange(first, stop) / self.rate_hz
         n = times.shape[0]
         s = self.sensors
@@ -129,19 +202,24 @@ class SimulatedExo:
                                                      difference, axis=0, zi=self._velocity_zi)
         self._previous_angle = angle[-1].copy()
         estimate = self.estimator.step(times, angle)
-        command = self.controller.command(times, estimate.phase_pct)
-        lagged, self._actuator_zi = signal.lfilter([1.0 - self._lag], [1.0, -self._lag],
-                                                   command.torque_nm, axis=0,
-                                                   zi=self._actuator_zi)
-        measured = lagged + s.torque_noise_nm * self._torque_rng.standard_normal((n, 2))
-        self._telemetry.append(TelemetryBlock(
-            time_s=times, hip_angle_deg=angle, hip_velocity_deg_s=np.asarray(velocity),
-            torque_command_nm=command.torque_nm, torque_measured_nm=np.asarray(measured),
-            phase_pct=estimate.phase_pct, heel_strike=estimate.heel_strike,
-            assistance=command.gain, profile_id=command.profile_id))
         frames = self._mocap.frames_until(float(times[-1]))
         if len(frames):
-            self._frames.append(frames)
+            self._pending_frames.append(frames)
+        return _Sensed(times, angle, np.asarray(velocity), estimate.phase_pct,
+                       estimate.heel_strike)
+
+    def _release_frames(self, until_s: float) -> None:
+        """Move the precomputed mocap frames with time <= ``until_s`` to the readable list."""
+        while self._pending_frames:
+            block = self._pending_frames[0]
+            count = int(np.searchsorted(block.time_s, until_s + 1e-9, side="right"))
+            if count == 0:
+                return
+            self._frames.append(block.slice(0, count))
+            if count < len(block):
+                self._pending_frames[0] = block.slice(count, len(block))
+                return
+            self._pending_frames.pop(0)
 
     def _catch_up(self) -> float:
         if self._closed:
@@ -173,7 +251,8 @@ class SimulatedExo:
     def read_telemetry(self) -> TelemetryBlock:
         with self.lock:
             self._catch_up()
-            block = TelemetryBlock.concat(self._telemetry)
+            block = (self._telemetry[0] if len(self._telemetry) == 1
+                     else TelemetryBlock.concat(self._telemetry))
             self._telemetry = []
             return block
 
@@ -204,7 +283,7 @@ class SimulatedExo:
         """Every motion-capture frame since the previous read."""
         with self.lock:
             self._catch_up()
-            block = MocapBlock.concat(self._frames)
+            block = self._frames[0] if len(self._frames) == 1 else MocapBlock.concat(self._frames)
             self._frames = []
             return block
 
@@ -214,8 +293,9 @@ class SimulatedExo:
         return MocapAcquisition(self)
 
     def ground_truth(self) -> GroundTruth:
-        """Heel strikes and toe-offs of both legs up to the last simulated tick."""
+        """Heel strikes and toe-offs of both legs up to now (the device catches up first)."""
         with self.lock:
+            self._catch_up()
             return self.walker.ground_truth(self.time_s)
 
 
@@ -229,25 +309,52 @@ class MocapAcquisition:
         return self._exo.read_mocap()
 
 
-class RealTimeDriver:
-    """Advances a SimulatedExo on the RealClock every tick, from a thread, measuring lateness.
+class LatenessRecord:
+    """The lateness of the last ``history`` ticks (s), in a ring buffer."""
 
-    Lateness of a tick = wall time when its command was computed minus its nominal time
-    (i / control_rate_hz). The last ``history`` ticks' lateness is kept.
+    def __init__(self, history: int = 1 << 17) -> None:
+        self._values = np.zeros(history)
+        self.count = 0
+
+    def record(self, lateness_s: NDArray[np.float64]) -> None:
+        size = self._values.shape[0]
+        index = (self.count + np.arange(lateness_s.shape[0])) % size
+        self._values[index] = lateness_s
+        self.count += lateness_s.shape[0]
+
+    def values(self) -> NDArray[np.float64]:
+        """The retained values, oldest first."""
+        size = self._values.shape[0]
+        if self.count <= size:
+            return self._values[:self.count].copy()
+        return np.roll(self._values, -(self.count % size))
+
+
+class RealTimeDriver:
+    """Advances a SimulatedExo on the RealClock every tick, from a thread.
+
+    Every tick's lateness (wall time when its command was computed minus its nominal time
+    i / control_rate_hz) is recorded by the exo, whichever thread computed it. For steady
+    ticks the driver thread asks for real-time scheduling (SCHED_FIFO, where permitted; else it
+    runs as a normal thread) and lowers the interpreter's thread switch interval to 0.5 ms while
+    it runs (so a busy host thread hands over the GIL in time); both are restored on stop.
     Use as a context manager, or ``start()`` / ``stop()``.
     """
 
-    def __init__(self, exo: SimulatedExo, history: int = 1 << 17) -> None:
+    def __init__(self, exo: SimulatedExo, realtime_priority: bool = True) -> None:
         if exo.clock.is_virtual:
             raise UsageError("RealTimeDriver needs a SimulatedExo on the RealClock")
         self.exo = exo
-        self._lateness_s = np.zeros(history)
-        self._count = 0
+        self.realtime_priority = realtime_priority
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._switch_interval_s = sys.getswitchinterval()
 
     def start(self) -> RealTimeDriver:
         if self._thread is None:
+            self._stop.clear()
+            self._switch_interval_s = sys.getswitchinterval()
+            sys.setswitchinterval(min(self._switch_interval_s, _SWITCH_INTERVAL_S))
             self._thread = threading.Thread(target=self._run, name="simulated-exo", daemon=True)
             self._thread.start()
         return self
@@ -257,6 +364,7 @@ class RealTimeDriver:
         if self._thread is not None:
             self._thread.join()
             self._thread = None
+            sys.setswitchinterval(self._switch_interval_s)
 
     def __enter__(self) -> RealTimeDriver:
         return self.start()
@@ -265,28 +373,25 @@ class RealTimeDriver:
         self.stop()
 
     def _run(self) -> None:
+        if self.realtime_priority:
+            _ask_realtime_scheduling()
         exo, clock = self.exo, self.exo.clock
         while not self._stop.is_set():
             clock.sleep_until(exo._next_tick / exo.rate_hz)
-            with exo.lock:
-                first = exo._next_tick
-                exo.advance_to(clock.now_s())
-                done_s = clock.now_s()
-                self._record(done_s - np.arange(first, exo._next_tick) / exo.rate_hz)
-
-    def _record(self, lateness_s: NDArray[np.float64]) -> None:
-        size = self._lateness_s.shape[0]
-        index = (self._count + np.arange(lateness_s.shape[0])) % size
-        self._lateness_s[index] = lateness_s
-        self._count += lateness_s.shape[0]
+            exo.advance_to(clock.now_s())
 
     @property
     def ticks(self) -> int:
-        return self._count
+        """Ticks simulated on the wall clock so far (by any thread)."""
+        return self.exo.lateness.count if self.exo.lateness is not None else 0
 
     def lateness_s(self) -> NDArray[np.float64]:
         """Lateness of the retained ticks, oldest first, seconds."""
-        size = self._lateness_s.shape[0]
-        if self._count <= size:
-            return self._lateness_s[:self._count].copy()
-        return np.roll(self._lateness_s, -(self._count % size))
+        return self.exo.lateness.values() if self.exo.lateness is not None else np.zeros(0)
+
+
+def _ask_realtime_scheduling() -> None:
+    """SCHED_FIFO at a low real-time priority for the calling thread, if the OS permits."""
+    # Not permitted or not Linux: a normal thread still meets the bound on a quiet machine.
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(_REALTIME_PRIORITY))

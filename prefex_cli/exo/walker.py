@@ -5,7 +5,9 @@ Kinematics are the normative cycle of :mod:`gait_model`, reshaped per subject:
     hip(t)  = hip_mean  + hip_offset  + rom_scale (f_hip(w(v(t)))  - hip_mean)     (deg)
     knee(t) = knee_mean + knee_offset + rom_scale (f_knee(w(v(t))) - knee_mean)    (deg)
 
-with v(t) the leg's true phase (cycle fraction since its heel strike) and w the stance-swing warp.
+with v(t) the leg's true phase (cycle fraction since its heel strike) and w the stance-swing warp,
+tabulated once per subject at 8192 points per cycle and linearly interpolated (error < 1e-4 deg,
+far below the encoder's 0.022 deg resolution; it keeps the 500 Hz simulation cheap).
 Strides (right heel strike to right heel strike) last ``T_k = T(t_k) (1 + cv z_k)``, z_k ~ N(0, 1)
 clipped to +/-3, drawn in order from the Generator given, T(t) the stride time in force at the
 stride's start (``stride_time_changes`` switch it). The right leg's cycle coordinate
@@ -30,6 +32,7 @@ from .base import LEFT, MocapBlock
 
 _CHUNK = 64  # strides drawn at a time (fixed, so the draws never depend on the queries)
 _CLIP_SIGMA = 3.0
+_TABLE_SIZE = 8192  # angles per cycle, linearly interpolated: error < 1e-4 deg
 
 
 @dataclass(frozen=True)
@@ -95,6 +98,14 @@ class Walker:
         self.params = params
         self._rng = rng
         self._heel_strikes = np.zeros(1)  # right heel strikes t_0 < t_1 < ..., grown lazily
+        self._grid = np.arange(_TABLE_SIZE + 1) / _TABLE_SIZE
+        u = gait_model.normative_phase(self._grid[:-1], params.stance_swing_ratio)
+        hip = gait_model.HIP_MEAN_DEG + params.hip_offset_deg + params.rom_scale * (
+            gait_model.hip_flexion_deg(u) - gait_model.HIP_MEAN_DEG)
+        knee = gait_model.KNEE_MEAN_DEG + params.knee_offset_deg + params.rom_scale * (
+            gait_model.knee_flexion_deg(u) - gait_model.KNEE_MEAN_DEG)
+        self._hip_table = np.append(hip, hip[0])  # one cycle, closed for interpolation
+        self._knee_table = np.append(knee, knee[0])
 
     # --- strides ---------------------------------------------------------------------------
 
@@ -140,30 +151,35 @@ class Walker:
 
     def true_phase_pct(self, time_s: ArrayLike) -> NDArray[np.float64]:
         """(n, 2) true gait phase of each leg, %GC in [0, 100)."""
-        c = self.cycle_coordinate(np.asarray(time_s, dtype=float).reshape(-1))
-        return 100.0 * np.stack([np.mod(c, 1.0), np.mod(c + 0.5, 1.0)], axis=1)
+        return 100.0 * self._cycle_fraction(time_s)
 
-    def _normative(self, time_s: ArrayLike) -> NDArray[np.float64]:
-        v = self.true_phase_pct(time_s) / 100.0
-        return gait_model.normative_phase(v, self.params.stance_swing_ratio)
+    def _cycle_fraction(self, time_s: ArrayLike) -> NDArray[np.float64]:
+        c = self.cycle_coordinate(np.asarray(time_s, dtype=float).reshape(-1))
+        return np.stack([np.mod(c, 1.0), np.mod(c + 0.5, 1.0)], axis=1)
+
+    def _lookup(self, table: NDArray[np.float64],
+                fraction: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.interp(fraction.ravel(), self._grid, table).reshape(fraction.shape)
 
     def hip_flexion_deg(self, time_s: ArrayLike) -> NDArray[np.float64]:
         """(n, 2) true hip flexion, deg, flexion positive."""
-        p = self.params
-        raw = gait_model.hip_flexion_deg(self._normative(time_s))
-        return gait_model.HIP_MEAN_DEG + p.hip_offset_deg + p.rom_scale * (
-            raw - gait_model.HIP_MEAN_DEG)
+        return self._lookup(self._hip_table, self._cycle_fraction(time_s))
 
     def knee_flexion_deg(self, time_s: ArrayLike) -> NDArray[np.float64]:
         """(n, 2) true knee flexion, deg, flexion positive."""
-        p = self.params
-        raw = gait_model.knee_flexion_deg(self._normative(time_s))
-        return gait_model.KNEE_MEAN_DEG + p.knee_offset_deg + p.rom_scale * (
-            raw - gait_model.KNEE_MEAN_DEG)
+        return self._lookup(self._knee_table, self._cycle_fraction(time_s))
 
     def foot_contact(self, time_s: ArrayLike) -> NDArray[np.bool_]:
         """(n, 2) True while the foot is on the ground (stance)."""
-        return self.true_phase_pct(time_s) < 100.0 * self.params.toe_off_fraction
+        return self._cycle_fraction(time_s) < self.params.toe_off_fraction
+
+    def kinematics(self, time_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                     NDArray[np.bool_]]:
+        """(hip, knee, foot contact), each (n, 2), from one evaluation of the phase."""
+        fraction = self._cycle_fraction(time_s)
+        return (self._lookup(self._hip_table, fraction),
+                self._lookup(self._knee_table, fraction),
+                fraction < self.params.toe_off_fraction)
 
     # --- ground truth ----------------------------------------------------------------------
 
@@ -204,7 +220,6 @@ class SimulatedMocap:
         self._next_frame = last + 1
         times = index / self.rate_hz
         noise = self.noise_deg * self._rng.standard_normal((index.size, 4))
-        return MocapBlock(time_s=times,
-                          hip_flexion_deg=self.walker.hip_flexion_deg(times) + noise[:, :2],
-                          knee_flexion_deg=self.walker.knee_flexion_deg(times) + noise[:, 2:],
-                          foot_contact=self.walker.foot_contact(times))
+        hip, knee, contact = self.walker.kinematics(times)
+        return MocapBlock(time_s=times, hip_flexion_deg=hip + noise[:, :2],
+                          knee_flexion_deg=knee + noise[:, 2:], foot_contact=contact)

@@ -88,7 +88,7 @@ class Decimator:
              flags: NDArray[Any]) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
         """Indices kept (k,) and, per kept sample, whether each leg's flag was set since the
         previous kept sample (k, 2). ``flags`` is (n, 2)."""
-        buckets = np.floor(time_s * self.rate_hz)
+        buckets = np.floor(time_s * self.rate_hz + 1e-6)  # 8.04 s * 25 Hz may be 200.99999
         previous = np.concatenate(([self._last_bucket], buckets[:-1]))
         kept = np.flatnonzero(buckets != previous)
         counts = np.cumsum(flags.astype(np.int64), axis=0)
@@ -110,21 +110,20 @@ def sample_messages(columns: dict[str, Any], flag: str, clock_offset_ns: int,
     kept, since = decimator.pick(time_s, flags)
     if kept.size == 0:
         return []
-    leg_names = [name for name in columns[LEGS[0]] if name != flag]
-    legs = [[columns[leg][name][kept].tolist() for name in leg_names] for leg in LEGS]
-    flags_kept = since.tolist()
-    shared = [columns[name][kept].tolist() for name in scalars]
-    messages = []
-    for j, t in enumerate(time_s[kept].tolist()):
-        sample: dict[str, Any] = {"time_s": t}
-        for side, leg in enumerate(LEGS):
-            values = {name: legs[side][i][j] for i, name in enumerate(leg_names)}
-            values[flag] = flags_kept[j][side]
-            sample[leg] = values
-        for i, name in enumerate(scalars):
-            sample[name] = shared[i][j]
-        messages.append((log_time_ns(t, clock_offset_ns), orjson.dumps(sample)))
-    return messages
+    keys = (*(name for name in columns[LEGS[0]] if name != flag), flag)
+    rows = []
+    for side, leg in enumerate(LEGS):
+        values = [columns[leg][name][kept].tolist() for name in keys[:-1]]
+        rows.append([dict(zip(keys, row, strict=True))
+                     for row in zip(*values, since[:, side].tolist(), strict=True)])
+    times = time_s[kept].tolist()
+    shared = [dict(zip(scalars, row, strict=True)) for row in
+              zip(*(columns[name][kept].tolist() for name in scalars), strict=True)] \
+        if scalars else [{}] * len(times)
+    dumps = orjson.dumps
+    return [(log_time_ns(t, clock_offset_ns),
+             dumps({"time_s": t, LEGS[0]: right, LEGS[1]: left, **extra}))
+            for t, right, left, extra in zip(times, rows[0], rows[1], shared, strict=True)]
 
 
 def _slice_columns(columns: dict[str, Any], start: int, stop: int) -> dict[str, Any]:
@@ -200,7 +199,8 @@ class _Columns:
         self.flag = flag
         self.shared = shared
         self.time_s: list[float] = []
-        self.legs = {leg: {name: [] for name in (*leg_names, flag)} for leg in LEGS}
+        self.legs: dict[str, dict[str, list[Any]]] = {
+            leg: {name: [] for name in (*leg_names, flag)} for leg in LEGS}
         self.columns: dict[str, list[Any]] = {name: [] for name in shared}
         self.offsets: list[int] = []
         self.counts: list[int] = []

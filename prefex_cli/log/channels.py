@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from ..profiles import FEATURE_NAMES
 from .records import SESSION_FORMAT_VERSION
 
 METADATA_TOPIC = "/prefex/metadata"
@@ -70,12 +71,19 @@ class ChannelSpec:
 
 
 def _number(description: str) -> dict[str, Any]:
-    return {"type": ["number", "null"], "description": description}
+    return {"type": "number", "description": description}
+
+
+def _integer(description: str) -> dict[str, Any]:
+    return {"type": "integer", "description": description}
+
+
+def _string(description: str) -> dict[str, Any]:
+    return {"type": "string", "description": description}
 
 
 def _array(items: str, description: str) -> dict[str, Any]:
-    item_type: Any = ["number", "null"] if items == "number" else items
-    return {"type": "array", "items": {"type": item_type}, "description": description}
+    return {"type": "array", "items": {"type": items}, "description": description}
 
 
 def _object(title: str, description: str, properties: dict[str, Any],
@@ -84,6 +92,11 @@ def _object(title: str, description: str, properties: dict[str, Any],
                               "properties": properties}
     schema["required"] = list(properties if required is None else required)
     return schema
+
+
+def _free(description: str) -> dict[str, Any]:
+    """An object whose keys vary (Foxglove needs ``properties`` on every object, even empty)."""
+    return {"type": "object", "description": description, "properties": {}}
 
 
 def _leg_block(fields: tuple[tuple[str, str], ...], flag: str, flag_text: str,
@@ -100,14 +113,19 @@ def _leg_sample(fields: tuple[tuple[str, str], ...], flag: str, flag_text: str,
     return _object(f"{leg} leg", f"The {leg} leg at this sample.", properties)
 
 
+# Foxglove's JSON Schema reader accepts a subset: every property has one "type" among
+# boolean, string, number, integer, object (with "properties") and array (of those but array);
+# a list of types such as ["number", "null"] makes it reject the channel. Nullable fields are
+# therefore described in the text and left out of "properties" (extra keys are allowed), and
+# numbers are "number" although a NaN is written as null (a NaN is a fault worth flagging).
+_NULL_NOTE = " null stands for NaN (a fault)."
 _TIME_BLOCK = _array("number", "device (or capture) time of each sample, s, 4 decimals")
-_OFFSET = {"type": "integer", "description": "host log time of a sample, ns = "
-           "round(time_s * 1e9) + clock_offset_ns"}
+_OFFSET = _integer("host log time of a sample, ns = round(time_s * 1e9) + clock_offset_ns")
 
 TELEMETRY_BLOCK_SCHEMA = _object(
     "prefex.TelemetryBlock",
     f"About {BLOCK_SAMPLES} consecutive 500 Hz controller ticks as columns. Log time = the "
-    "first sample's host time.",
+    "first sample's host time." + _NULL_NOTE,
     {"time_s": _TIME_BLOCK, "clock_offset_ns": _OFFSET,
      **{leg: _leg_block(TELEMETRY_LEG_FIELDS, "heel_strike",
                         "a heel strike was detected at this tick", leg) for leg in LEGS},
@@ -117,84 +135,112 @@ TELEMETRY_BLOCK_SCHEMA = _object(
 
 TELEMETRY_SAMPLE_SCHEMA = _object(
     "prefex.TelemetrySample",
-    f"One telemetry sample every 1/{PLOT_RATE_HZ:g} s, for plotting against log time.",
+    f"One telemetry sample every 1/{PLOT_RATE_HZ:g} s, for plotting against log time."
+    + _NULL_NOTE,
     {"time_s": _number("device time, s"),
      **{leg: _leg_sample(TELEMETRY_LEG_FIELDS, "heel_strike",
                          "a heel strike was detected since the previous sample of this "
                          "channel", leg) for leg in LEGS},
      "assistance": _number("assistance gain in [0, 1]"),
-     "profile_id": {"type": "integer", "description": "active profile id"}})
+     "profile_id": _integer("active profile id")})
 
 MOCAP_BLOCK_SCHEMA = _object(
     "prefex.MocapBlock",
     f"About {BLOCK_SAMPLES} consecutive motion-capture frames (100 Hz) as columns. Log time = "
-    "the first frame's host time.",
+    "the first frame's host time." + _NULL_NOTE,
     {"time_s": _TIME_BLOCK, "clock_offset_ns": _OFFSET,
      **{leg: _leg_block(MOCAP_LEG_FIELDS, "foot_contact", "the foot is on the ground", leg)
         for leg in LEGS}})
 
 MOCAP_SAMPLE_SCHEMA = _object(
     "prefex.MocapFrame",
-    f"One motion-capture frame every 1/{PLOT_RATE_HZ:g} s, for plotting against log time.",
+    f"One motion-capture frame every 1/{PLOT_RATE_HZ:g} s, for plotting against log time."
+    + _NULL_NOTE,
     {"time_s": _number("capture time, s"),
      **{leg: _leg_sample(MOCAP_LEG_FIELDS, "foot_contact", "the foot is on the ground", leg)
         for leg in LEGS}})
 
+
+def _feature_map(description: str, value: dict[str, Any]) -> dict[str, Any]:
+    return {"type": "object", "description": description,
+            "properties": {name: dict(value) for name in FEATURE_NAMES}}
+
+
+_WEIGHTS = _feature_map("feature name -> mean weight (normalized)", _number("weight"))
+_PAIR = _array("integer", "profile ids [A, B]")
+
+_EVENT_DATA = {
+    "type": "object",
+    "description": "Details; the keys depend on the kind (docs/session-format.md). Keys that "
+                   "may be null (profile_id, chosen_id, preferred_id, preferred_chosen, "
+                   "p_best_preferred, sign) are not declared here.",
+    "properties": {
+        "phase": _string("familiarization, trial_a, gap, trial_b, answer or rest"),
+        "comparison": _integer("1-based comparison number (0 for familiarization)"),
+        "attempt": _integer("0 for the first attempt, +1 per repeat"),
+        "pair": _PAIR, "answer": _string("A, B or equal"),
+        "previous": _string("the answer before it was changed"),
+        "reason": _string("why (key, link_lost, ...)"), "paused_s": _number("pause, s"),
+        "detail": _string("what happened"), "message": _string("the error"),
+        "index": _integer("validation comparison index"),
+        "group": _string("perturbed feature group"),
+        "perturbed_id": _integer("profile id of the perturbed profile"),
+        "order": _string("preferred_first or perturbed_first"),
+        "completed": {"type": "boolean", "description": "the session ran to its end"},
+        "subject": _string("subject id"), "kind": _string("session or validation"),
+        "weights_mean": _WEIGHTS}}
+
 EVENT_SCHEMA = _object(
     "prefex.Event",
-    "Something that happened in the session; log time = host time. docs/session-format.md "
-    "lists the kinds and their data.",
-    {"kind": {"type": "string", "description": "session_start, phase_start, phase_end, answer, "
-              "answer_changed, repeat, pause, resume, abort, link_lost, link_restored, "
-              "device_fault, error, validation_trial, validation_result, session_end"},
-     "data": {"type": "object", "description": "details; the keys depend on the kind"},
-     "device_time_s": _number("the exoskeleton's clock at the event, s, when known")})
-
-_WEIGHTS = {"type": "object", "description": "feature name -> weight (normalized)",
-            "additionalProperties": {"type": ["number", "null"]}}
-_PAIR = {"type": "array", "items": {"type": "integer"}, "description": "profile ids [A, B]"}
+    "Something that happened in the session; log time = host time. device_time_s (the "
+    "exoskeleton's clock at the event, s) is a number, or null when unknown.",
+    {"kind": _string("session_start, phase_start, phase_end, answer, answer_changed, repeat, "
+                     "pause, resume, abort, link_lost, link_restored, device_fault, error, "
+                     "validation_trial, validation_result, session_end"),
+     "data": _EVENT_DATA},
+    required=("kind", "data"))
 
 LEARNING_SCHEMA = _object(
     "prefex.Learning",
-    "The belief after an answer (session files only).",
-    {"comparison": {"type": "integer", "description": "1-based comparison number"},
+    "The belief after an answer (session files only). Also: samples, belief samples of w "
+    "(<= 200 rows of 6 numbers); next_pair, the next pair asked ([i, j], null after the last "
+    "comparison).",
+    {"comparison": _integer("1-based comparison number"),
      "pair": _PAIR,
      "answer": {"type": "string", "enum": ["A", "B", "equal"]},
      "weights_mean": _WEIGHTS,
-     "weights_ci": {"type": "object", "description": "feature name -> [low, high] credible "
-                    "interval of the weight", "additionalProperties": _array("number", "")},
-     "preferred_id": {"type": "integer", "description": "profile id of the preferred profile"},
+     "weights_ci": _feature_map("feature name -> [low, high] credible interval of the weight",
+                                _array("number", "[low, high]")),
+     "preferred_id": _integer("profile id of the preferred profile"),
      "p_best": _array("number", "P(profile i is the best), one per batch profile"),
      "beta_estimate": _number("rationality estimate"),
      "ess": _number("effective sample size of the belief samples"),
-     "samples": {"type": "array", "description": "belief samples of w (<= 200 rows of 6)",
-                 "items": _array("number", "")},
-     "compute_ms": _number("time to update the belief and choose the next pair, ms"),
-     "next_pair": {"type": ["array", "null"], "items": {"type": "integer"},
-                   "description": "the next pair asked, null after the last comparison"}},
+     "compute_ms": _number("time to update the belief and choose the next pair, ms")},
     required=("comparison", "pair", "answer"))
+
+_PROFILE = {"type": "object", "description": "a batch profile",
+            "properties": {"id": _integer("profile id"),
+                           **{name: _number(name) for name in FEATURE_NAMES}}}
 
 METADATA_SCHEMA = _object(
     "prefex.Metadata",
     "What the session is: protocol, batch, seeds, software, subject, device (one message, "
-    "first in the file).",
-    {"format_version": {"type": "integer", "description": "session file format version"},
+    "first in the file). Also: protocol_source (path or null), validation (null, or "
+    "{source_session, preferred_id, preferred_profile} in a validation file).",
+    {"format_version": _integer("session file format version"),
      "kind": {"type": "string", "enum": ["session", "validation"]},
-     "software": {"type": "string", "description": "e.g. 'prefex 0.1.0'"},
-     "created_utc": {"type": "string", "description": "ISO-8601 creation time"},
-     "host": {"type": "string"}, "subject": {"type": "string"},
-     "protocol": {"type": "object", "description": "the resolved protocol"},
-     "protocol_source": {"type": ["string", "null"]},
-     "batch": {"type": "array", "items": {"type": "object"},
-               "description": "[{id, <six features>}, ...]"},
-     "profiles": {"type": "object", "description": "id -> {<six features>, label} for "
-                  "profiles outside the batch"},
-     "seeds": {"type": "object"}, "exo": {"type": "object"},
-     "participant": {"type": "object"},
+     "software": _string("e.g. 'prefex 0.1.0'"),
+     "created_utc": _string("ISO-8601 creation time"),
+     "host": _string("host name"), "subject": _string("subject id"),
+     "protocol": _free("the resolved protocol, in the shape of a protocol file"),
+     "batch": {"type": "array", "items": _PROFILE, "description": "the batch profiles"},
+     "profiles": _free("profile id -> {<six features>, label} for profiles outside the batch"),
+     "seeds": _free("batch, learner, participant, walker, validation"),
+     "exo": _free("kind (sim or tcp), address, device"),
+     "participant": _free("kind, beta, weights, seed"),
      "clock": {"type": "string", "enum": ["virtual", "real"]},
-     "origin_ns": {"type": "integer", "description": "host time at session time 0, ns"},
-     "segment": {"type": "object", "description": "{index, resumed_from, replayed_answers}"},
-     "validation": {"type": ["object", "null"]}},
+     "origin_ns": _integer("host time at session time 0, ns"),
+     "segment": _free("index, resumed_from, replayed_answers")},
     required=("format_version", "kind", "subject"))
 
 CHANNELS: tuple[ChannelSpec, ...] = (

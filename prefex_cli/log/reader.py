@@ -8,7 +8,9 @@ did not finish the file (a crash; every completed chunk is still read).
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import gc
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -50,10 +52,11 @@ def session_from_scan(scan: FileScan) -> SessionData:
     """Decode the messages a scan kept into SessionData."""
     metadata = session_metadata(scan)
     telemetry_columns, mocap_columns = TelemetryColumns(), MocapColumns()
-    _decode_blocks(scan, TELEMETRY_BLOCK_TOPIC, telemetry_columns)
-    _decode_blocks(scan, MOCAP_BLOCK_TOPIC, mocap_columns)
-    telemetry, telemetry_ns = telemetry_columns.finish()
-    mocap, mocap_ns = mocap_columns.finish()
+    with _collector_paused():
+        _decode_blocks(scan, TELEMETRY_BLOCK_TOPIC, telemetry_columns)
+        _decode_blocks(scan, MOCAP_BLOCK_TOPIC, mocap_columns)
+        telemetry, telemetry_ns = telemetry_columns.finish()
+        mocap, mocap_ns = mocap_columns.finish()
     salvage = scan.metadata.get(SALVAGE_RECORD, {})
     return SessionData(
         path=scan.path, metadata=metadata, events=_events(scan),
@@ -62,6 +65,19 @@ def session_from_scan(scan: FileScan) -> SessionData:
         truncated=not scan.complete or salvage.get("end_lost") == "true",
         segments=(scan.path,), telemetry_log_time_ns=telemetry_ns,
         mocap_log_time_ns=mocap_ns)
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector while millions of numbers are decoded: its passes
+    over the growing column lists cost about 15 % of a read and there are no cycles to find."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def session_metadata(scan: FileScan) -> dict[str, Any]:

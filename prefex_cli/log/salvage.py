@@ -131,7 +131,8 @@ def _rewrite(source: str, target: str, recovered: _Recovered) -> SalvageReport:
         report = SalvageReport(
             source=source, out_path=target, messages=counts,
             comparisons=len(comparisons - {-1}), first_log_time_ns=min(times, default=None),
-            last_log_time_ns=max(times, default=None), end_lost=not recovered.complete or recovered.earlier_loss,
+            last_log_time_ns=max(times, default=None),
+            end_lost=not recovered.complete or recovered.earlier_loss,
             stopped_by=recovered.stopped_by)
         writer.add_metadata(SALVAGE_RECORD, {
             "source": source, "end_lost": "true" if report.end_lost else "false",

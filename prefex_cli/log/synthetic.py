@@ -14,8 +14,10 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
+from ..batch import generate_batch
 from ..exo.base import MocapBlock, TelemetryBlock
 from ..profiles import FEATURE_NAMES
+from ..protocol import ProtocolSpec
 from .writer import SessionWriter
 
 ORIGIN_NS = 1_700_000_000_000_000_000
@@ -43,12 +45,11 @@ class SyntheticPlan:
 
 def synthetic_metadata(plan: SyntheticPlan, kind: str = "session",
                        segment_index: int = 0) -> dict[str, Any]:
-    rng = np.random.default_rng(plan.seed)
-    batch = [{"id": i, **{name: round(float(v), 1) for name, v in
-                          zip(FEATURE_NAMES, rng.uniform(5, 20, 6), strict=True)}}
-             for i in range(plan.batch_size)]
+    protocol = ProtocolSpec(name="synthetic", comparisons=plan.comparisons,
+                            batch_size=plan.batch_size)
+    batch = generate_batch(protocol.features, plan.batch_size, plan.seed).as_records()
     return {"kind": kind, "created_utc": "2024-01-01T00:00:00Z", "host": "synthetic",
-            "subject": "S1", "protocol": {"name": "synthetic", "comparisons": plan.comparisons},
+            "subject": "S1", "protocol": protocol.to_dict(),
             "protocol_source": None, "batch": batch, "profiles": {},
             "seeds": {"batch": plan.seed, "learner": plan.seed},
             "exo": {"kind": "sim", "address": None, "device": {}},

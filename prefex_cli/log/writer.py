@@ -46,7 +46,7 @@ def _json_default(value: Any) -> Any:
         return str(value)
     if isinstance(value, tuple | set | frozenset):
         return list(value)
-    raise TypeError(f"cannot write a {type(value).__name__} as JSON")
+    raise TypeError(type(value).__name__)  # orjson reports "Type is not JSON serializable: X"
 
 
 def encode_json(value: Any, what: str) -> bytes:

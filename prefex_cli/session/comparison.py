@@ -49,15 +49,18 @@ class ComparisonRunner:
         a = driver.run(info(Phase.TRIAL_A, f"A: {_name(profile_a)}"), timing.trial_s, True,
                        profile_a.id)
         if a.outcome is not Outcome.COMPLETED:
-            return self._repeat(number, a.outcome)
+            self._repeat(number, a.outcome)
+            return None
         gap = driver.run(info(Phase.GAP, "off"), timing.gap_s, False, None)
         if gap.outcome is not Outcome.COMPLETED:
-            return self._repeat(number, gap.outcome)
+            self._repeat(number, gap.outcome)
+            return None
         driver.exo.set_profile(profile_b)
         b = driver.run(info(Phase.TRIAL_B, f"B: {_name(profile_b)}"), timing.trial_s, True,
                        profile_b.id)
         if b.outcome is not Outcome.COMPLETED:
-            return self._repeat(number, b.outcome)
+            self._repeat(number, b.outcome)
+            return None
         trial_a, trial_b = Trial(profile_a, a.telemetry), Trial(profile_b, b.telemetry)
         answer = self._answer(info(Phase.ANSWER, "off: answer A, B or ="), number,
                               (profile_a.id, profile_b.id), trial_a, trial_b, attempt)
@@ -99,14 +102,14 @@ class ComparisonRunner:
             result = driver.run(info, self.timing.answer_s, False, None, on_key=on_key,
                                 until=lambda: bool(given))
         if result.outcome is not Outcome.COMPLETED:
-            return self._repeat(number, result.outcome)
+            self._repeat(number, result.outcome)
+            return None
         return given[-1]
 
     def _repeat(self, number: int, outcome: Outcome) -> None:
         reason = "key" if outcome is Outcome.REPEAT else "link_lost"
         self.driver.event("repeat", comparison=number, reason=reason)
         self.driver.observer.notice(f"Repeating comparison {number}.")
-        return None
 
 
 def _name(profile: TorqueProfile) -> str:

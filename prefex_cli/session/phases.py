@@ -19,7 +19,7 @@ from ..errors import SessionAborted
 from ..exo.base import Acquisition, Exoskeleton, LinkState, MocapBlock, TelemetryBlock
 from ..log.writer import SessionWriter
 from .clock import Clock
-from .events import KEY_HELP, Key, OperatorInput, Phase, PhaseInfo, SessionObserver
+from .events import KEY_HELP, Key, OperatorInput, PhaseInfo, SessionObserver
 
 #: Step of the phase loop: the display refresh and the key/link polling period.
 REAL_STEP_S = 0.05

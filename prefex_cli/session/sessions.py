@@ -7,11 +7,11 @@ file cleanly. What was recorded is never lost: answers are flushed as they are t
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,7 @@ from .setup import (
     resolve_seed,
     session_metadata,
 )
-from .validation import ValidationResult, plan_validation, run_validation
+from .validation import ValidationResult, plan_validation, walk_validation
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ def run_validation(settings: SessionSettings, session: SessionData,
         comparisons = ComparisonRunner(driver, settings.protocol.timing,
                                        participant_factory(settings.participant,
                                                            settings.protocol))
-        results = run_validation(trials, preferred, comparisons)
+        results = walk_validation(trials, preferred, comparisons)
         outcome = ValidationOutcome(preferred, tuple(results))
         driver.event("session_end", completed=True, preferred_id=preferred.id,
                      validation={group: chosen for group, chosen in outcome.by_group().items()})
@@ -180,19 +180,16 @@ def _open(settings: SessionSettings, kind: str, batch: Batch, seeds: dict[str, i
     else:
         _safe(exo)
     finally:
-        try:
+        with suppress(PrefexError):
             driver.pump()
-        except PrefexError:
-            pass
         writer.close()
         device.close()
 
 
 def _safe(exo: Any) -> None:
-    try:
+    # A device that cannot be told goes to zero on its own when it hears nothing.
+    with contextlib.suppress(PrefexError):
         exo.safe_stop()
-    except PrefexError:
-        pass  # the device goes to zero on its own when it hears nothing
 
 
 def _end(driver: PhaseDriver, outcome: SessionOutcome) -> None:

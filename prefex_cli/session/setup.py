@@ -22,7 +22,7 @@ from ..answers import Participant
 from ..batch import Batch
 from ..errors import UsageError
 from ..exo.base import Acquisition, Exoskeleton
-from ..participants import IdealParticipant, make_participant
+from ..participants import IdealParticipant, PowerParticipant, make_participant
 from ..profiles import FEATURE_NAMES
 from ..protocol import ProtocolSpec
 from .clock import Clock, RealClock, VirtualClock
@@ -171,6 +171,7 @@ def hidden_preference(settings: ParticipantSettings, protocol: ProtocolSpec
         return {}
     canonical = make_participant(name, protocol.features, seed=settings.seed,
                                  beta=settings.beta, weights=settings.weights)
+    assert not isinstance(canonical, PowerParticipant)  # handled above
     hidden = {"weights": [round(float(v), 6) for v in canonical.weights]}
     if isinstance(canonical, IdealParticipant):
         hidden["ideal"] = [round(float(v), 6) for v in canonical.ideal]

@@ -62,7 +62,7 @@ def plan_validation(preferred: TorqueProfile, spec: ValidationSpec,
     return trials
 
 
-def run_validation(trials: list[ValidationTrial], preferred: TorqueProfile,
+def walk_validation(trials: list[ValidationTrial], preferred: TorqueProfile,
                    comparisons: ComparisonRunner) -> list[ValidationResult]:
     driver = comparisons.driver
     results = []

@@ -1,4 +1,4 @@
-"""The simulated walker: normative fit, the stance-swing warp, strides, legs, ground truth, mocap."""
+"""The simulated walker: normative fit, stance-swing warp, strides, legs, ground truth, mocap."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def test_landmarks_of_the_normative_cycle() -> None:
     hip, knee = gait_model.hip_flexion_deg(grid), gait_model.knee_flexion_deg(grid)
     assert grid[np.argmin(hip)] == pytest.approx(0.52, abs=0.01)
     assert grid[np.argmax(knee)] == pytest.approx(0.716, abs=0.01)
-    assert gait_model.HIP_MAXIMUM_FRACTION == pytest.approx(0.888, abs=0.005)
+    assert abs(gait_model.HIP_MAXIMUM_FRACTION - 0.888) < 0.005
 
 
 @pytest.mark.parametrize("ratio", [0.6, 1.0, 1.3, 1.5, 1.9, 3.0])
@@ -42,9 +42,15 @@ def test_warp_is_monotone_c1_and_moves_toe_off(ratio: float) -> None:
     assert gait_model.normative_phase(toe_off, ratio) == pytest.approx(0.60, abs=1e-12)
     terminal = v >= gait_model.TERMINAL_SWING_START
     np.testing.assert_array_equal(u[terminal], v[terminal])
-    slope = np.diff(u) / np.diff(v)
-    assert np.abs(np.diff(slope)).max() < 0.01  # no kink anywhere (C1)
-    assert slope[0] == pytest.approx(1.0, abs=1e-3)  # matches the identity at the cycle's end
+    h = 1e-7
+    for knot in (toe_off, gait_model.TERMINAL_SWING_START):  # C1: same slope either side
+        left = (gait_model.normative_phase(knot, ratio)
+                - gait_model.normative_phase(knot - h, ratio)) / h
+        right = (gait_model.normative_phase(knot + h, ratio)
+                 - gait_model.normative_phase(knot, ratio)) / h
+        assert left == pytest.approx(right, rel=1e-4)
+    start = gait_model.normative_phase(h, ratio) / h
+    assert start == pytest.approx(1.0, rel=1e-4)  # matches the identity at the cycle's end
 
 
 @pytest.mark.parametrize("ratio", [1.0, 1.5, 1.9])

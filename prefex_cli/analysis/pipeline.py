@@ -1,0 +1,167 @@
+"""From session files to a report directory: the whole of ``prefex analyze``.
+
+:func:`analyze_paths` collects the files (folders recursively), identifies and groups them per
+subject (inputs.py), analyzes each subject (its session segments joined, its validation files,
+an optional MVNX recording aligned to the session), then computes the group statistics and
+writes report.html, report.md, summary.json, tables/*.csv and figures/*.png|svg.
+
+Robustness: a file that cannot be used (missing, empty, not MCAP, not a prefex session, newer
+format, corrupt) becomes one line in ``problems`` naming the file, and the other files are
+still analyzed; a truncated file (the writer crashed) is analyzed as far as it is complete,
+with a warning. The outputs are written when at least one subject could be analyzed.
+
+Subjects and figures are processed in a process pool (``workers``, default: the CPU count up
+to 4; 1 runs everything in this process), one subject's telemetry in memory per worker.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import Executor, ProcessPoolExecutor
+from contextlib import ExitStack
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+from .figures import figure_jobs, render_figures
+from .group import group_metrics
+from .inputs import FileInfo, SubjectFiles, collect_files, group_files, identify
+from .report import build_report, render_html, render_markdown
+from .subject import SubjectMetrics
+from .subject_files import SubjectOutcome, analyze_subject_files, one_line
+from .summary import RunInfo, build_summary, write_summary
+from .tables import build_tables, write_tables
+
+#: progress(what is being done, steps done, steps in all): the total grows once files are
+#: identified (then the subjects and figures are known).
+Progress = Callable[[str, int, int], None]
+MAX_WORKERS = 4
+
+
+@dataclass(frozen=True)
+class AnalysisResult:
+    out_dir: Path
+    subjects: tuple[str, ...]
+    analyzed: tuple[str, ...]  # files whose data went into the report
+    problems: tuple[str, ...]  # one line per file (or argument) that could not be used
+    warnings: tuple[str, ...]
+    report_html: Path | None = None
+    report_md: Path | None = None
+    summary_json: Path | None = None
+    figures: tuple[Path, ...] = ()
+    tables: tuple[Path, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        """True when at least one subject was analyzed (the CLI exits 0 then)."""
+        return bool(self.subjects)
+
+
+def analyze_paths(paths: Iterable[Path | str], out_dir: Path,
+                  mvnx: Mapping[str, Path] | None = None, progress: Progress | None = None,
+                  workers: int | None = None) -> AnalysisResult:
+    """Analyze session and validation files (or folders of them) into ``out_dir``."""
+    tracker = _Tracker(progress)
+    files, missing = collect_files(paths)
+    problems = [f"{path}: {problem}" for path, problem in missing]
+    tracker.total = len(files) + 1
+    infos: list[FileInfo] = []
+    for path in files:
+        try:
+            infos.append(identify(path))
+        except Exception as exc:  # any unreadable file is one line, never a traceback
+            problems.append(one_line(path, exc))
+        tracker.step(f"identified {Path(path).name}")
+    groups, warnings = group_files(infos)
+    mvnx = dict(mvnx or {})
+    warnings += [f"--mvnx {subject}={path}: no session of subject {subject} among the inputs"
+                 for subject, path in mvnx.items() if subject not in groups]
+    tracker.total = len(files) + len(groups) + 2 * len(groups) + 5 + 1
+    with ExitStack() as stack:
+        executor = _executor(stack, workers, len(groups))
+        outcomes = _analyze(groups, mvnx, executor, tracker)
+        subjects = [o.metrics for o in outcomes if o.metrics is not None]
+        problems += [p for o in outcomes for p in o.problems]
+        warnings += [w for o in outcomes for w in o.warnings]
+        analyzed = tuple(f for o in outcomes for f in o.files)
+        if not subjects:
+            tracker.finish("nothing to analyze")
+            return AnalysisResult(out_dir, (), analyzed, tuple(problems), tuple(warnings))
+        tracker.total = tracker.done + len(figure_jobs(subjects)) + 1
+        result = _write_outputs(subjects, out_dir, analyzed, problems, warnings, executor,
+                                tracker)
+    tracker.finish("report written")
+    return result
+
+
+def _analyze(groups: dict[str, SubjectFiles], mvnx: dict[str, Path], executor: Executor | None,
+             tracker: _Tracker) -> list[SubjectOutcome]:
+    jobs = [(files, str(mvnx[s]) if s in mvnx else None) for s, files in groups.items()]
+    if executor is None:
+        outcomes = []
+        for files, recording in jobs:
+            outcomes.append(analyze_subject_files(files, recording))
+            tracker.step(f"analyzed {files.subject}")
+        return outcomes
+    futures = [executor.submit(analyze_subject_files, files, recording)
+               for files, recording in jobs]
+    outcomes = []
+    for (files, _), future in zip(jobs, futures, strict=True):
+        outcomes.append(future.result())
+        tracker.step(f"analyzed {files.subject}")
+    return outcomes
+
+
+def _write_outputs(subjects: list[SubjectMetrics], out_dir: Path, analyzed: tuple[str, ...],
+                   problems: list[str], warnings: list[str], executor: Executor | None,
+                   tracker: _Tracker) -> AnalysisResult:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    group = group_metrics(subjects)
+    figures = render_figures(subjects, group, out_dir / "figures",
+                             lambda label: tracker.step(f"drew {label}"), executor)
+    tables = write_tables(build_tables(subjects, group), out_dir / "tables")
+    run = RunInfo(datetime.now(UTC).isoformat(timespec="seconds"), analyzed,
+                  tuple(_split(p) for p in problems), tuple(warnings))
+    summary = write_summary(build_summary(subjects, group, run), out_dir / "summary.json")
+    blocks = build_report(subjects, group, figures, run)
+    html_path, md_path = out_dir / "report.html", out_dir / "report.md"
+    html_path.write_text(render_html(blocks), encoding="utf-8")
+    md_path.write_text(render_markdown(blocks, out_dir), encoding="utf-8")
+    tracker.step("wrote the report")
+    return AnalysisResult(out_dir, tuple(s.subject for s in subjects), analyzed,
+                          tuple(problems), tuple(warnings), html_path, md_path, summary,
+                          tuple(p for f in figures for p in (f.png, f.svg)), tuple(tables))
+
+
+def _executor(stack: ExitStack, workers: int | None, subjects: int) -> Executor | None:
+    count = workers if workers is not None else min(MAX_WORKERS, os.cpu_count() or 1)
+    if count <= 1 or subjects == 0:
+        return None
+    methods = multiprocessing.get_all_start_methods()
+    # fork starts a worker in milliseconds (spawn re-imports numpy, scipy and matplotlib)
+    context = multiprocessing.get_context("fork" if "fork" in methods else None)
+    return stack.enter_context(ProcessPoolExecutor(max_workers=count, mp_context=context))
+
+
+def _split(problem: str) -> tuple[str, str]:
+    """'file: problem' -> (file, problem) for summary.json."""
+    head, _, tail = problem.partition(": ")
+    return (head, tail) if tail else ("", problem)
+
+
+class _Tracker:
+    def __init__(self, progress: Progress | None) -> None:
+        self.progress = progress
+        self.done = 0
+        self.total = 1
+
+    def step(self, what: str) -> None:
+        self.done += 1
+        if self.progress is not None:
+            self.progress(what, self.done, max(self.total, self.done))
+
+    def finish(self, what: str) -> None:
+        if self.progress is not None:
+            self.progress(what, self.done, self.done)

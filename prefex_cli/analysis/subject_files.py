@@ -1,0 +1,107 @@
+"""One subject from files to metrics: read, join segments, import MVNX, analyze.
+
+Runs in a worker process of the pipeline; returns only small things (the metrics and one-line
+messages), so a subject's telemetry never leaves its worker.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import PrefexError, SessionFileError
+from ..exo.base import MocapBlock
+from ..log.reader import read_segments, read_session
+from ..log.records import SessionData
+from .alignment import align_recording, shifted
+from .inputs import SubjectFiles
+from .mvnx import read_mvnx
+from .subject import SubjectMetrics, analyze_subject
+
+Problem = tuple[str, str]  # (file, what is wrong with it)
+
+
+@dataclass(frozen=True)
+class SubjectOutcome:
+    subject: str
+    metrics: SubjectMetrics | None
+    files: tuple[str, ...] = ()  # the files whose data went into the metrics
+    problems: tuple[Problem, ...] = ()
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+
+
+def analyze_subject_files(files: SubjectFiles, mvnx_path: str | None) -> SubjectOutcome:
+    problems: list[Problem] = []
+    warnings: list[str] = []
+    session = _read(files.session, problems) if files.session else None
+    validations = [v for v in (_read([p], problems) for p in files.validations)
+                   if v is not None]
+    used = [*(session.segments or (session.path,) if session else ()),
+            *(v.path for v in validations)]
+    for data in (session, *validations):
+        if data is not None and data.truncated:
+            warnings.append(f"{data.segments[-1] if data.segments else data.path}: truncated "
+                            "(the writer did not finish it); analyzing what is complete")
+    if session is None and not validations:
+        return SubjectOutcome(files.subject, None, (), tuple(problems), tuple(warnings))
+    mocap, source = None, ""
+    if mvnx_path is not None:
+        if session is None:
+            warnings.append(f"{mvnx_path}: subject {files.subject} has no session file to "
+                            "align the recording to; not used")
+        else:
+            mocap, source = _mvnx(mvnx_path, session, problems, warnings)
+            if mocap is not None:
+                used.append(mvnx_path)
+    try:
+        metrics = analyze_subject(session, validations, mocap, source)
+    except Exception as exc:  # a bug or an odd file must not stop the other subjects
+        problems.append((files.subject, f"subject analysis failed ({type(exc).__name__}: "
+                                        f"{exc})"))
+        return SubjectOutcome(files.subject, None, (), tuple(problems), tuple(warnings))
+    return SubjectOutcome(files.subject, metrics, tuple(used), tuple(problems),
+                          tuple(warnings))
+
+
+def file_problem(path: str, exc: BaseException) -> Problem:
+    """A one-line (file, problem) for an exception raised while reading ``path``."""
+    if isinstance(exc, SessionFileError):
+        text, prefix = str(exc), f"{exc.path}: "
+        return exc.path, _flat(text[len(prefix):] if text.startswith(prefix) else text)
+    if isinstance(exc, PrefexError):
+        return path, _flat(str(exc))
+    return path, _flat(f"cannot be read ({type(exc).__name__}: {exc})")
+
+
+def one_line(path: str, exc: BaseException) -> str:
+    file, problem = file_problem(path, exc)
+    return f"{file}: {problem}"
+
+
+def _read(paths: list[str], problems: list[Problem]) -> SessionData | None:
+    try:
+        return read_segments(paths) if len(paths) > 1 else read_session(paths[0])
+    except Exception as exc:  # noqa: BLE001 - decoders raise more than SessionFileError
+        problems.append(file_problem(paths[0], exc))
+        return None
+
+
+def _mvnx(path: str, session: SessionData, problems: list[Problem], warnings: list[str]
+          ) -> tuple[MocapBlock | None, str]:
+    try:
+        recording = read_mvnx(path)
+    except Exception as exc:  # noqa: BLE001 - XML parsers raise several kinds
+        problems.append(file_problem(path, exc))
+        return None, ""
+    if not recording.has_contacts:
+        warnings.append(f"{path}: no footContacts in the recording; no motion-capture cycles")
+    alignment = align_recording(recording.mocap, recording.start_unix_ms, session)
+    if len(session.mocap):
+        warnings.append(f"{path}: replaces the motion capture recorded in {session.path}")
+    source = (f"MVNX {Path(path).name} (aligned by {alignment.method}: offset "
+              f"{alignment.offset_s:.3f} s, r = {alignment.correlation:.2f})")
+    return shifted(recording.mocap, alignment.offset_s), source
+
+
+def _flat(text: str) -> str:
+    return " ".join(text.split())

@@ -1,0 +1,27 @@
+"""``prefex inspect FILE.mcap``: what a session file holds, also after a crash."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ..log.inspect import inspect_file, inspection_lines
+from .common import console, run
+
+
+def register(app: typer.Typer) -> None:
+    app.command("inspect")(inspect)
+
+
+def inspect(
+    path: Path = typer.Argument(..., help="A session or validation file (.mcap)."),
+) -> None:
+    """Show a session file's subject, channels, message counts, duration, answers and
+    preferred profile; works on a file cut short by a crash."""
+
+    def go() -> None:
+        for line in inspection_lines(inspect_file(path)):
+            console.print(line, markup=False, soft_wrap=True)
+
+    run(go)

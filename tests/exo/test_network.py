@@ -1,0 +1,263 @@
+"""NetworkExo against the reference server on 127.0.0.1: handshake, refusals, telemetry,
+heartbeat loss (torque to zero in time), a killed and restarted server (LOST, reconnect, SAFE)."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import cast
+
+import numpy as np
+import pytest
+
+from prefex_cli.errors import AuthenticationError, DeviceError, LinkLost, UsageError
+from prefex_cli.exo import auth
+from prefex_cli.exo.base import LinkState
+from prefex_cli.exo.capabilities import device_hello
+from prefex_cli.exo.channel import new_channel
+from prefex_cli.exo.messages import Auth, Hello, StateReason
+from prefex_cli.exo.network import NetworkExo, parse_address
+from prefex_cli.exo.server import ServerConfig
+from prefex_cli.protocol import SafetySpec
+from prefex_cli.session.clock import RealClock
+
+from .link_harness import (
+    DEMO,
+    KEY,
+    OTHER_KEY,
+    PROFILE,
+    ServerProcess,
+    free_port,
+    running_server,
+    torque_flowing,
+    wait_for,
+)
+
+HEARTBEAT_TIMEOUT_S = 0.300
+FAULT_BOUND_S = 0.100
+TOLERANCE_S = 0.030  # watchdog tick (10 ms) plus scheduling on a loaded 2-core machine
+
+
+def test_connects_streams_every_sample_and_estimates_the_clock_offset() -> None:
+    clock = RealClock()  # shared: the true offset is 0
+    with running_server(clock=clock) as server:
+        exo = NetworkExo(server.address, KEY, DEMO, clock)
+        try:
+            assert exo.info.torque_limit_nm == 12.0 and exo.info.control_rate_hz == 500.0
+            assert exo.link_state() is LinkState.OK
+            exo.set_profile(PROFILE)
+            exo.set_assistance(True)
+            time.sleep(1.0)
+            first = exo.read_telemetry()
+            time.sleep(0.3)
+            block = type(first).concat([first, exo.read_telemetry()])
+            assert len(block) >= 550
+            assert np.allclose(np.diff(block.time_s), 0.002)
+            assert exo.lost_samples == 0
+            assert set(block.profile_id[-10:].tolist()) == {PROFILE.id}
+            assert block.assistance[-1] > 0.99
+            assert abs(exo.clock_offset_s) < 0.002
+            kinds = [event.kind for event in exo.drain_events()]
+            assert kinds[0] == "connected" and exo.drain_events() == []
+        finally:
+            exo.close()
+        wait_for(lambda: bool(server.device.faults), 1.0)
+        assert server.device.faults[-1].reason is StateReason.HOST_SAFE_STOP
+
+
+def test_an_unreachable_device() -> None:
+    port = free_port()
+    with pytest.raises(DeviceError) as caught:
+        NetworkExo(f"tcp://127.0.0.1:{port}", KEY, DEMO, RealClock())
+    assert str(caught.value) == (f"cannot reach the exoskeleton at tcp://127.0.0.1:{port} "
+                                 "(connection refused)")
+
+
+@pytest.mark.parametrize("address", ["127.0.0.1:5000", "udp://127.0.0.1:5000",
+                                     "tcp://127.0.0.1", "tcp://127.0.0.1:notaport",
+                                     "tcp://:5000", "tcp://127.0.0.1:5000/x"])
+def test_bad_addresses(address: str) -> None:
+    with pytest.raises(UsageError) as caught:
+        parse_address(address)
+    assert str(caught.value) == f"--exo: expected tcp://HOST:PORT, got {address!r}"
+
+
+def test_the_virtual_clock_is_refused() -> None:
+    from prefex_cli.session.clock import VirtualClock
+
+    with pytest.raises(UsageError, match="needs the real clock"):
+        NetworkExo("tcp://127.0.0.1:1", KEY, DEMO, VirtualClock())
+
+
+def test_a_wrong_key_is_refused_and_the_server_keeps_serving() -> None:
+    with running_server() as server:
+        with pytest.raises(AuthenticationError) as caught:
+            NetworkExo(server.address, OTHER_KEY, DEMO, RealClock())
+        assert str(caught.value) == (f"the exoskeleton at {server.address} does not share this "
+                                     "key (its reply failed the HMAC check; check --key-file on "
+                                     "both sides)")
+        good = NetworkExo(server.address, KEY, DEMO, RealClock())
+        assert good.link_state() is LinkState.OK
+        good.close()
+
+
+def rogue_device(proof_key: bytes, tag_key: bytes) -> tuple[int, threading.Thread]:
+    """A device that answers HELLO without checking it, then proves ``proof_key``."""
+    listener = socket.create_server(("127.0.0.1", 0))
+
+    def serve() -> None:
+        sock, _ = listener.accept()
+        channel = new_channel(sock, tag_key, "host")
+        try:
+            received = channel.receive(2.0)
+        except AuthenticationError:  # a rogue without the key cannot check the HELLO
+            received = None
+        nonce = b"\x09" * 32
+        _, hello = channel.encode(device_hello(DEMO, "rogue", nonce, 0.0))
+        sock.sendall(hello)
+        if received is not None:
+            host_nonce = cast(Hello, received[1]).nonce
+            keys = auth.session_keys(tag_key, host_nonce, nonce)
+            channel.encoder.key = keys.device_to_host
+            channel.send(Auth(auth.device_proof(proof_key, b"\0" * 32)))
+        time.sleep(0.5)
+        channel.close()
+        listener.close()
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    return int(listener.getsockname()[1]), thread
+
+
+def test_the_host_refuses_a_device_that_cannot_prove_the_key() -> None:
+    port, thread = rogue_device(OTHER_KEY, OTHER_KEY)  # no key at all
+    with pytest.raises(AuthenticationError, match="does not share this key"):
+        NetworkExo(f"tcp://127.0.0.1:{port}", KEY, DEMO, RealClock())
+    thread.join()
+    port, thread = rogue_device(OTHER_KEY, KEY)  # tags right, proof wrong
+    with pytest.raises(AuthenticationError) as caught:
+        NetworkExo(f"tcp://127.0.0.1:{port}", KEY, DEMO, RealClock())
+    assert str(caught.value) == (f"the exoskeleton at tcp://127.0.0.1:{port} could not prove it "
+                                 "holds the key (check --key-file on both sides)")
+    thread.join()
+
+
+@pytest.mark.parametrize(("protocol", "problem"), [
+    (replace(DEMO, safety=SafetySpec(torque_limit_nm=15.0)),
+     "its torque limit is 12 Nm, below the protocol's safety.torque_limit_nm of 15 Nm"),
+    (replace(DEMO, control_rate_hz=1000.0),
+     "its controller runs at 500 Hz, the protocol's rates.control_hz is 1000 Hz"),
+])
+def test_a_device_that_does_not_fit_the_protocol_is_refused(protocol: object,
+                                                             problem: str) -> None:
+    with running_server() as server:
+        with pytest.raises(DeviceError) as caught:
+            NetworkExo(server.address, KEY, protocol, RealClock())  # type: ignore[arg-type]
+        assert str(caught.value) == (f"the exoskeleton at {server.address} cannot run protocol "
+                                     f"'demo': {problem}")
+
+
+def test_a_second_host_is_refused_while_the_first_is_alive() -> None:
+    with running_server() as server:
+        first = NetworkExo(server.address, KEY, DEMO, RealClock())
+        try:
+            with pytest.raises(DeviceError) as caught:
+                NetworkExo(server.address, KEY, DEMO, RealClock())
+            assert str(caught.value) == (f"the exoskeleton at {server.address} is busy: another "
+                                         "host is connected")
+            assert first.link_state() is LinkState.OK
+        finally:
+            first.close()
+
+
+def test_a_profile_the_device_refuses_raises_and_changes_nothing() -> None:
+    with running_server() as server:
+        exo = NetworkExo(server.address, KEY, DEMO, RealClock())
+        try:
+            exo.set_profile(PROFILE)
+            too_strong = replace(PROFILE, features=(7.0, 12.0, 15.0, 20.0, 58.0, 15.0), id=9)
+            with pytest.raises(DeviceError) as caught:
+                exo.set_profile(too_strong)
+            assert str(caught.value) == (
+                f"the exoskeleton at {server.address} refused profile 9: profile 9 refused: "
+                "flexion peak torque 20 Nm is outside [0, 12] Nm (the device's torque limit)")
+            time.sleep(0.05)
+            assert set(exo.read_telemetry().profile_id[-10:].tolist()) == {PROFILE.id}
+        finally:
+            exo.close()
+
+
+def test_heartbeat_loss_ramps_the_torque_to_zero_in_time_and_needs_a_rearm() -> None:
+    with running_server(config=ServerConfig()) as server:
+        exo = NetworkExo(server.address, KEY, DEMO, RealClock())
+        try:
+            exo.set_profile(PROFILE)
+            exo.set_assistance(True)
+            wait_for(lambda: torque_flowing(server, 2.0), 4.0)
+            exo.pause_heartbeats(True)  # the host freezes
+            wait_for(lambda: exo.link_state() is LinkState.SAFE, 1.0)
+            last_heartbeat_s = server.device.last_heartbeat_s
+            fault = server.device.faults[-1]
+            assert fault.reason is StateReason.HEARTBEAT_TIMEOUT
+            assert fault.device_time_s - last_heartbeat_s <= HEARTBEAT_TIMEOUT_S + TOLERANCE_S
+            zero_by_s = last_heartbeat_s + HEARTBEAT_TIMEOUT_S + FAULT_BOUND_S + TOLERANCE_S
+            wait_for(lambda: server.clock.now_s() > zero_by_s + 0.1, 1.0)
+            time.sleep(0.02)  # the last batch in flight
+            block = exo.read_telemetry()
+            after = block.between(zero_by_s, np.inf)
+            assert len(after) > 10 and not np.any(after.torque_command_nm)
+            before = block.between(fault.device_time_s - 1.2, fault.device_time_s)
+            assert np.abs(before.torque_command_nm).max() > 2.0  # it was assisting
+            with pytest.raises(DeviceError, match="is in its safe state: rearm it before "
+                               "assistance on"):
+                exo.set_assistance(True)
+            with pytest.raises(DeviceError, match="no heartbeat in the last 300 ms"):
+                exo.rearm()
+            exo.pause_heartbeats(False)
+            wait_for(lambda: not server.device.heartbeat_stale(), 1.0)
+            exo.rearm()
+            assert exo.link_state() is LinkState.OK
+            exo.set_assistance(True)
+        finally:
+            exo.close()
+
+
+def test_server_killed_then_restarted(tmp_path: Path) -> None:
+    """LOST within 500 ms of the kill; after the restart the host reconnects on its own, the
+    device is SAFE until rearm(); the sample index restart is reported."""
+    key_file = auth.write_key_file(tmp_path / "lab.key")
+    device = ServerProcess(key_file)
+    exo = NetworkExo(device.address, auth.load_key(key_file), DEMO, RealClock())
+    try:
+        exo.set_profile(PROFILE)
+        exo.set_assistance(True)
+        time.sleep(0.3)
+        assert len(exo.read_telemetry()) > 100
+        device.kill()
+        killed = time.monotonic()
+        wait_for(lambda: exo.link_state() is LinkState.LOST, 1.0, step_s=0.001)
+        assert time.monotonic() - killed <= 0.5
+        with pytest.raises(LinkLost):
+            exo.rearm()
+        exo.set_assistance(False)  # what the runner does on LOST: must not raise
+        restarted = ServerProcess(key_file, port=device.port)
+        try:
+            wait_for(lambda: exo.link_state() is not LinkState.LOST, 5.0)
+            assert exo.link_state() is LinkState.SAFE
+            exo.rearm()
+            assert exo.link_state() is LinkState.OK
+            exo.set_assistance(True)
+            kinds = [event.kind for event in exo.drain_events()]
+            assert {"lost", "reconnected"} <= set(kinds)
+            assert "device_restarted" in kinds or "telemetry_gap" in kinds
+            assert kinds.index("lost") < kinds.index("reconnected")
+        finally:
+            exo.close()
+            log = restarted.stderr()
+        assert "authenticated 127.0.0.1:" in log and "safe stop asked by" in log
+    finally:
+        exo.close()
+        device.kill()

@@ -1,0 +1,291 @@
+"""The reference device server: every attack refused, the motor ramped to zero, still serving.
+
+Each in-session attack runs on an armed, assisting session with torque flowing; the device
+must reject the frame, drop the connection, reach exactly zero torque within 100 ms of the
+fault (tolerance: one 10 ms telemetry tick), and then accept a fresh, honest host.
+"""
+
+from __future__ import annotations
+
+import socket
+import struct
+from collections.abc import Callable, Iterator
+
+import numpy as np
+import pytest
+
+from prefex_cli.errors import AuthenticationError, LinkLost
+from prefex_cli.exo import auth
+from prefex_cli.exo.auth import hello_key
+from prefex_cli.exo.base import LinkState
+from prefex_cli.exo.channel import Channel
+from prefex_cli.exo.messages import (
+    Assist,
+    Auth,
+    DeviceHello,
+    Empty,
+    Error,
+    Heartbeat,
+    Hello,
+    SetProfile,
+    StateReason,
+    encode_message,
+)
+from prefex_cli.exo.network import NetworkExo
+from prefex_cli.exo.server import DeviceServer, ServerConfig
+from prefex_cli.exo.wire import (
+    ErrorCode,
+    FrameDecoder,
+    FrameEncoder,
+    MessageType,
+    ProtocolViolation,
+    encode_frame,
+)
+from prefex_cli.session.clock import RealClock
+
+from .link_harness import (
+    DEMO,
+    KEY,
+    OTHER_KEY,
+    PROFILE,
+    RawHost,
+    running_server,
+    settled_after_fault,
+    torque_flowing,
+    wait_for,
+)
+
+FAULT_BOUND_S = 0.100
+TOLERANCE_S = 0.010
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[DeviceServer]:
+    with running_server(config=ServerConfig(handshake_timeout_s=0.5)) as running:
+        yield running
+
+
+def honest_host_connects(server: DeviceServer) -> None:
+    wait_for(lambda: not server.connected, 2.0)
+    exo = NetworkExo(server.address, KEY, DEMO, RealClock())
+    try:
+        assert exo.link_state() is LinkState.OK
+    finally:
+        exo.close()
+
+
+def flip_payload_bit(host: RawHost) -> bytes:
+    frame = bytearray(host.encode(SetProfile(3, PROFILE.features)))
+    frame[30] ^= 0x04
+    return bytes(frame)
+
+
+def reordered(host: RawHost) -> bytes:
+    first = host.encode(Heartbeat(1.0))
+    second = host.encode(Heartbeat(2.0))
+    return second + first
+
+
+def forged(host: RawHost) -> bytes:
+    sequence = host.channel.encoder.next_sequence
+    message_type, payload = encode_message(SetProfile(4, (8.0, 10, 10, 8.0, 60, 10)))
+    return encode_frame(OTHER_KEY, message_type, sequence, payload)
+
+
+def oversized(host: RawHost) -> bytes:
+    sequence = host.channel.encoder.next_sequence
+    return struct.pack("<4sBBHQII", b"PFEX", 1, int(MessageType.SET_PROFILE), 0, sequence,
+                       70000, 0)
+
+
+def replayed(host: RawHost) -> bytes:
+    return host.sent[0]  # the REARM of this session, sent again
+
+
+def garbage(host: RawHost) -> bytes:
+    return bytes(np.random.default_rng(5).integers(0, 256, 200, dtype=np.uint8))
+
+
+def skipped_sequence(host: RawHost) -> bytes:
+    host.encode(Heartbeat(1.0))  # numbered, never sent: the next one is one ahead
+    return host.encode(Heartbeat(2.0))
+
+
+ATTACKS: dict[str, tuple[Callable[[RawHost], bytes], ErrorCode]] = {
+    "replayed": (replayed, ErrorCode.BAD_SEQUENCE),
+    "bit-flipped": (flip_payload_bit, ErrorCode.BAD_TAG),
+    "reordered": (reordered, ErrorCode.BAD_SEQUENCE),
+    "skipped sequence": (skipped_sequence, ErrorCode.BAD_SEQUENCE),
+    "forged": (forged, ErrorCode.BAD_TAG),
+    "oversized": (oversized, ErrorCode.OVERSIZE),
+    "garbage": (garbage, ErrorCode.BAD_FRAME),
+}
+
+
+@pytest.mark.parametrize("attack", list(ATTACKS))
+def test_attacks_in_a_session_are_refused_and_stop_the_motor(server: DeviceServer,
+                                                             attack: str) -> None:
+    make, code = ATTACKS[attack]
+    host = RawHost(server.port)
+    host.arm()
+    wait_for(lambda: torque_flowing(server), 3.0)
+    host.stop_heartbeats()  # nothing else may use up sequence numbers now
+    faults_before = len(server.device.faults)
+    host.send_bytes(make(host))
+    errors = host.errors_until_closed()
+    assert [e.code for e in errors] == [code]
+    host.close()
+    wait_for(lambda: len(server.device.faults) > faults_before, 1.0)
+    fault = server.device.faults[-1]
+    assert fault.reason is StateReason.PROTOCOL_VIOLATION
+    assert settled_after_fault(server, fault) <= fault.device_time_s + FAULT_BOUND_S + TOLERANCE_S
+    assert any("rejected a frame from 127.0.0.1:" in line and code.name in line
+               for line in server.log_lines)  # type: ignore[attr-defined]
+    honest_host_connects(server)
+
+
+def test_unexpected_message_type_is_refused(server: DeviceServer) -> None:
+    host = RawHost(server.port)
+    host.send_bytes(host.encode(Hello(b"\0" * 32, "again")))
+    assert [e.code for e in host.errors_until_closed()] == [ErrorCode.UNEXPECTED_MESSAGE]
+    host.close()
+    honest_host_connects(server)
+
+
+def test_truncated_frame_then_close(server: DeviceServer) -> None:
+    host = RawHost(server.port)
+    host.arm()
+    wait_for(lambda: torque_flowing(server), 3.0)
+    host.stop_heartbeats()
+    faults_before = len(server.device.faults)
+    host.send_bytes(host.encode(SetProfile(3, PROFILE.features))[:40])
+    host.channel.sock.shutdown(socket.SHUT_WR)
+    errors = host.errors_until_closed()
+    assert [e.code for e in errors] == [ErrorCode.TRUNCATED]
+    host.close()
+    wait_for(lambda: len(server.device.faults) > faults_before, 1.0)
+    fault = server.device.faults[-1]
+    assert settled_after_fault(server, fault) <= fault.device_time_s + FAULT_BOUND_S + TOLERANCE_S
+    honest_host_connects(server)
+
+
+def raw_connection(server: DeviceServer) -> socket.socket:
+    return socket.create_connection(("127.0.0.1", server.port), timeout=2.0)
+
+
+def read_error(sock: socket.socket, key: bytes) -> Error | None:
+    """The device's answer to a pre-authentication frame, decoded under ``key``'s K_hello."""
+    channel = Channel(sock, FrameEncoder(hello_key(key)), FrameDecoder(hello_key(key)), "device")
+    try:
+        received = channel.receive(2.0)
+    except (LinkLost, ProtocolViolation, AuthenticationError):
+        return None
+    finally:
+        channel.close()
+    return received[1] if received is not None and isinstance(received[1], Error) else None
+
+
+def test_a_host_without_the_key_is_refused(server: DeviceServer) -> None:
+    sock = raw_connection(server)
+    message_type, payload = encode_message(Hello(b"\x01" * 32, "intruder"))
+    sock.sendall(encode_frame(hello_key(OTHER_KEY), message_type, 0, payload))
+    error = read_error(sock, KEY)
+    assert error is not None and error.code is ErrorCode.BAD_TAG
+    honest_host_connects(server)
+
+
+def test_commands_without_a_handshake_are_refused(server: DeviceServer) -> None:
+    sock = raw_connection(server)
+    message_type, payload = encode_message(Assist(True))
+    sock.sendall(encode_frame(hello_key(KEY), message_type, 0, payload))  # even with K_hello
+    error = read_error(sock, KEY)
+    assert error is not None and error.code is ErrorCode.UNEXPECTED_MESSAGE
+    assert server.device.state.name == "SAFE"
+    honest_host_connects(server)
+
+
+def record_honest_handshake(server: DeviceServer) -> tuple[bytes, bytes]:
+    """The HELLO and AUTH frames of an honest host's handshake, as sent."""
+    sock = raw_connection(server)
+    encoder, decoder = FrameEncoder(hello_key(KEY)), FrameDecoder(hello_key(KEY))
+    channel = Channel(sock, encoder, decoder, "device")
+    nonce = b"\x07" * 32
+    _, hello = channel.encode(Hello(nonce, "recorded"))
+    sock.sendall(hello)
+    received = channel.receive(2.0)
+    assert received is not None and isinstance(received[1], DeviceHello)
+    keys = auth.session_keys(KEY, nonce, received[1].nonce)
+    digest = auth.transcript(hello, received[0].raw)
+    encoder.key, decoder.key = keys.host_to_device, keys.device_to_host
+    _, proof = channel.encode(Auth(auth.host_proof(KEY, digest)))
+    sock.sendall(proof)
+    answer = channel.receive(2.0)
+    assert answer is not None and isinstance(answer[1], Auth)
+    channel.close()
+    return hello, proof
+
+
+def test_a_replayed_handshake_is_refused(server: DeviceServer) -> None:
+    """A recorded HELLO passes (it is only tagged with K_hello), but the device's fresh nonce
+    gives new session keys, so the recorded AUTH fails its tag."""
+    hello, proof = record_honest_handshake(server)
+    wait_for(lambda: not server.connected, 2.0)
+    sock = raw_connection(server)
+    sock.sendall(hello)
+    assert sock.recv(65536)[:4] == b"PFEX"  # the DEVICE_HELLO
+    sock.sendall(proof)
+    wait_for(lambda: any("failed its HMAC check" in line and line.startswith("[")
+                         for line in server.log_lines[-3:]), 2.0)  # type: ignore[attr-defined]
+    assert not server.connected
+    sock.close()
+    honest_host_connects(server)
+
+
+def test_garbage_and_oversize_before_authentication(server: DeviceServer) -> None:
+    for data in (b"\x16\x03\x01\x02\x00" + b"\x00" * 100,
+                 struct.pack("<4sBBHQII", b"PFEX", 1, 1, 0, 0, 1 << 20, 0)):
+        sock = raw_connection(server)
+        sock.sendall(data)
+        error = read_error(sock, KEY)
+        assert error is not None and error.code in (ErrorCode.BAD_FRAME, ErrorCode.OVERSIZE)
+    honest_host_connects(server)
+
+
+def test_a_silent_connection_times_out(server: DeviceServer) -> None:
+    sock = raw_connection(server)
+    error = read_error(sock, KEY)  # the server's handshake timeout here is 0.5 s
+    assert error is not None and error.code is ErrorCode.TIMEOUT
+    honest_host_connects(server)
+
+
+def test_invalid_profiles_leave_the_motor_unchanged(server: DeviceServer) -> None:
+    host = RawHost(server.port)
+    host.arm()
+    wait_for(lambda: torque_flowing(server), 3.0)
+    for features in ((float("nan"), 12, 15, 7, 58, 15), (7, 12, 15, 13.0, 58, 15),
+                     (7, 12, -1.0, 7, 58, 15), (7, 120.0, 15, 7, 58, 15)):
+        reply = host.reply_to(host.send(SetProfile(9, features)))
+        assert isinstance(reply, Error) and reply.code is ErrorCode.INVALID_PROFILE, reply
+    recent = server.device.recent_telemetry()
+    assert set(recent.profile_id[-20:].tolist()) == {PROFILE.id}
+    assert server.device.state.name == "ARMED"
+    off = host.reply_to(host.send(Empty(), MessageType.SAFE_STOP))
+    assert not isinstance(off, Error)
+    host.close()
+    honest_host_connects(server)
+
+
+def test_a_silent_host_can_be_replaced() -> None:
+    with running_server() as server:
+        first = NetworkExo(server.address, KEY, DEMO, RealClock())
+        try:
+            first.pause_heartbeats(True)
+            wait_for(lambda: server.device.heartbeat_stale(), 1.0)
+            second = NetworkExo(server.address, KEY, DEMO, RealClock())
+            assert second.link_state() is LinkState.OK
+            wait_for(lambda: first.link_state() is LinkState.LOST, 1.0)
+            second.close()
+        finally:
+            first.close()
+        assert any("replaced the silent host" in line
+                   for line in server.log_lines)  # type: ignore[attr-defined]

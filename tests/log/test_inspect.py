@@ -1,0 +1,77 @@
+"""`prefex inspect`: the exact report for a finished file and for one cut by a crash."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from prefex_cli.cli.main import app
+
+from .conftest import Written
+
+runner = CliRunner()
+
+PREFERRED = {
+    3: "profile 3 (extension_peak_torque 6.7 Nm, extension_peak_time 19.4 %GC, "
+       "extension_rise_time 12.8 %GC, flexion_peak_torque 7.5 Nm, flexion_peak_time 61.7 %GC, "
+       "flexion_rise_time 10 %GC)",
+    4: "profile 4 (extension_peak_torque 6.2 Nm, extension_peak_time 18.6 %GC, "
+       "extension_rise_time 15.5 %GC, flexion_peak_torque 5.1 Nm, flexion_peak_time 62.7 %GC, "
+       "flexion_rise_time 17.3 %GC)",
+}
+
+
+def _head(path: Path, duration_s: float, state: str, answered: int, preferred: int) -> list[str]:
+    return [f"File:        {path} ({path.stat().st_size / 1e6:.1f} MB)",
+            "Format:      prefex session file, format 1, written by prefex 0.1.0",
+            "Subject:     S1",
+            "Created:     2024-01-01T00:00:00Z",
+            f"Duration:    {duration_s:.1f} s of log time",
+            f"State:       {state}",
+            f"Comparisons: {answered} of 3 answered",
+            f"Preferred:   {PREFERRED[preferred]}",
+            "Channels:"]
+
+
+def _channels(events: int, learning: int, blocks: int, samples: int, frames: int) -> list[str]:
+    return ["  /prefex/metadata            1 messages",
+            f"  /prefex/events          {events:>5} messages",
+            f"  /prefex/learning        {learning:>5} messages",
+            f"  /exo/telemetry_block    {blocks:>5} messages",
+            f"  /exo/telemetry          {samples:>5} messages",
+            f"  /mocap/frames_block     {frames:>5} messages",
+            f"  /mocap/frames           {samples:>5} messages"]
+
+
+ANSWERS = ["Answers:", "    1. 2 vs 3: B (profile 3)", "    2. 4 vs 5: equal",
+           "    3. 6 vs 7: A (profile 6)"]
+
+
+def test_inspect_a_finished_file(small_file: Path) -> None:
+    result = runner.invoke(app, ["inspect", str(small_file)])
+    assert result.exit_code == 0, result.output
+    assert result.output.splitlines() == [*_head(small_file, 18.0, "complete", 3, 3),
+                                          *_channels(29, 3, 180, 450, 39), *ANSWERS]
+
+
+def test_inspect_a_file_cut_by_a_crash(tmp_path: Path, small_session: Written) -> None:
+    path = tmp_path / "crashed.mcap"
+    path.write_bytes(small_session.data[:small_session.learning_ends[1] + 2000])
+    result = runner.invoke(app, ["inspect", str(path)])
+    assert result.exit_code == 0, result.output
+    state = ("truncated: the writer did not finish the file (a crash?); everything up to the "
+             "last flush was read")
+    assert result.output.splitlines() == [*_head(path, 12.0, state, 2, 4),
+                                          *_channels(19, 2, 120, 300, 26), *ANSWERS[:3]]
+
+
+def test_inspect_errors_are_one_line(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["inspect", str(tmp_path / "none.mcap")])
+    assert result.exit_code == 1
+    assert result.output == f"Error: {tmp_path / 'none.mcap'}: no such file\n"
+    (tmp_path / "notes.txt").write_text("hello")
+    result = runner.invoke(app, ["inspect", str(tmp_path / "notes.txt")])
+    assert result.exit_code == 1
+    assert result.output == (f"Error: {tmp_path / 'notes.txt'}: not an MCAP file (it does not "
+                             "start with the MCAP magic bytes)\n")

@@ -57,7 +57,7 @@ def run_subject(protocol: ProtocolSpec, subject: DemoSubject, directory: Path) -
     validation = SessionSettings(protocol=protocol, subject=subject.subject,
                                  out=validation_path, exo=exo, participant=participant,
                                  seed=subject.seed, fast=True, overwrite=True)
-    checked = run_validation(validation, read_session(session_path))
+    checked = run_validation(validation, read_session(session_path, telemetry=False))
     return DemoResult(subject, session_path, validation_path, outcome.preferred.id,
                       checked.by_group())
 

@@ -20,6 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.text import Text
 
 from ..profiles import FEATURE_NAMES
 
@@ -113,11 +114,20 @@ def grid_shape(count: int, max_columns: int = 4) -> tuple[int, int]:
 def add_source(figure: Figure, sources: Sequence[str]) -> None:
     """A small grey line at the bottom naming the files the figure was drawn from (leave
     about 0.25 in of bottom margin below the x labels for it)."""
+    source_text(figure, sources)
+
+
+def source_text(figure: Figure, sources: Sequence[str] = (), artist: Text | None = None
+                ) -> Text:
+    """Create (or, given ``artist``, update) the figure's source note."""
     names = ", ".join(sources) if sources else "no file"
     text = textwrap.shorten(f"Source: {names}", width=240, placeholder=" ...")
-    width_chars = int(figure.get_figwidth() * 19)
-    figure.text(0.006, 0.006, "\n".join(textwrap.wrap(text, width=width_chars)), fontsize=5.5,
-                color="0.45", ha="left", va="bottom")
+    wrapped = "\n".join(textwrap.wrap(text, width=int(figure.get_figwidth() * 19)))
+    if artist is not None:
+        artist.set_text(wrapped)
+        return artist
+    return figure.text(0.006, 0.006, wrapped, fontsize=5.5, color="0.45", ha="left",
+                       va="bottom")
 
 
 def save(figure: Figure, directory: Path, name: str, title: str, caption: str) -> FigureFile:

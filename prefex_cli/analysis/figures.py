@@ -20,19 +20,24 @@ from .figures_gait import (
     stance_swing_figure,
     synergy_figure,
 )
-from .figures_learning import final_features_figure, pairs_figure, weights_figure
+from .figures_learning import final_features_figure, weights_figure
+from .figures_pairs import pairs_figures
 from .group import GroupMetrics
 from .subject import SubjectMetrics
 
 FigureStep = Callable[[str], None]
 
 
+#: Fig. 6 of this many subjects is one job (one reused figure, see figures_pairs.py).
+PAIRS_PER_JOB = 4
+
+
 @dataclass(frozen=True)
 class FigureJob:
     kind: str  # preferred | features | weights | pairs | synergies | stance_swing | power_ratio
     label: str
-    subject_index: int = -1  # for "pairs"
-    stem: str = ""
+    subject_indices: tuple[int, ...] = ()  # for "pairs"
+    stems: tuple[str, ...] = ()
 
 
 def figure_jobs(subjects: Sequence[SubjectMetrics]) -> list[FigureJob]:
@@ -45,33 +50,44 @@ def figure_jobs(subjects: Sequence[SubjectMetrics]) -> list[FigureJob]:
     if learned:
         jobs.append(FigureJob("weights", "weights over comparisons"))
     stems = unique_stems([subjects[i] for i in learned])
-    jobs += [FigureJob("pairs", f"pairs and weights {subjects[i].subject}", i, stem)
-             for i, stem in zip(learned, stems, strict=True)]
+    for start in range(0, len(learned), PAIRS_PER_JOB):
+        chunk = tuple(learned[start:start + PAIRS_PER_JOB])
+        names = ", ".join(subjects[i].subject for i in chunk)
+        jobs.append(FigureJob("pairs", f"pairs and weights {names}", chunk,
+                              tuple(stems[start:start + PAIRS_PER_JOB])))
     jobs += [FigureJob("synergies", "synergies"), FigureJob("stance_swing", "stance/swing"),
              FigureJob("power_ratio", "power ratio")]
     return jobs
 
 
 def draw(job: FigureJob, subjects: Sequence[SubjectMetrics], group: GroupMetrics,
-         directory: Path) -> FigureFile | None:
-    """Draw one figure (None when it has no data)."""
+         directory: Path) -> list[FigureFile]:
+    """Draw one job's figures (none when there is no data)."""
+    with styled():
+        drawn = _draw(job, subjects, group, directory)
+    if isinstance(drawn, list):
+        return drawn
+    return [drawn] if drawn is not None else []
+
+
+def _draw(job: FigureJob, subjects: Sequence[SubjectMetrics], group: GroupMetrics,
+          directory: Path) -> FigureFile | list[FigureFile] | None:
     sources = source_names(subjects)
     learned = [s for s in subjects if s.comparisons]
-    with styled():
-        if job.kind == "preferred":
-            return preferred_figure(subjects, directory, sources)
-        if job.kind == "features":
-            return final_features_figure(subjects, directory, sources)
-        if job.kind == "weights":
-            return weights_figure(learned, directory, source_names(learned))
-        if job.kind == "pairs":
-            subject = subjects[job.subject_index]
-            return pairs_figure(subject, directory, source_names([subject]), job.stem)
-        if job.kind == "synergies":
-            return synergy_figure(subjects, directory, sources)
-        if job.kind == "stance_swing":
-            return stance_swing_figure(subjects, directory, sources)
-        return power_ratio_figure(subjects, group, directory, sources)
+    if job.kind == "preferred":
+        return preferred_figure(subjects, directory, sources)
+    if job.kind == "features":
+        return final_features_figure(subjects, directory, sources)
+    if job.kind == "weights":
+        return weights_figure(learned, directory, source_names(learned))
+    if job.kind == "pairs":
+        chosen = [subjects[i] for i in job.subject_indices]
+        return pairs_figures(chosen, [source_names([s]) for s in chosen], job.stems, directory)
+    if job.kind == "synergies":
+        return synergy_figure(subjects, directory, sources)
+    if job.kind == "stance_swing":
+        return stance_swing_figure(subjects, directory, sources)
+    return power_ratio_figure(subjects, group, directory, sources)
 
 
 def render_figures(subjects: Sequence[SubjectMetrics], group: GroupMetrics, directory: Path,
@@ -80,20 +96,19 @@ def render_figures(subjects: Sequence[SubjectMetrics], group: GroupMetrics, dire
     """Draw every figure into ``directory`` (in ``executor`` if given), in report order;
     ``step(label)`` is called as each one is done."""
     jobs = figure_jobs(subjects)
+    drawn: list[FigureFile] = []
     if executor is None:
-        drawn = []
         for job in jobs:
-            drawn.append(draw(job, subjects, group, directory))
+            drawn += draw(job, subjects, group, directory)
             if step is not None:
                 step(job.label)
-    else:
-        futures = [executor.submit(draw, job, list(subjects), group, directory) for job in jobs]
-        drawn = []
-        for job, future in zip(jobs, futures, strict=True):
-            drawn.append(future.result())
-            if step is not None:
-                step(job.label)
-    return [figure for figure in drawn if figure is not None]
+        return drawn
+    futures = [executor.submit(draw, job, list(subjects), group, directory) for job in jobs]
+    for job, future in zip(jobs, futures, strict=True):
+        drawn += future.result()
+        if step is not None:
+            step(job.label)
+    return drawn
 
 
 def source_names(subjects: Sequence[SubjectMetrics]) -> list[str]:

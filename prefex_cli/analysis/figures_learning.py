@@ -1,14 +1,10 @@
-"""The algorithm's figures: final features against their ranges (Fig. 4), weights over the
-comparisons (Fig. 5), and the pairs shown with the weights after each answer (Fig. 6)."""
+"""The algorithm's figures: final features against their ranges (Fig. 4) and the weights over
+the comparisons (Fig. 5); the pairs shown with the weights (Fig. 6) are in figures_pairs.py."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-
-import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.lines import Line2D
 
 from ..profiles import FEATURE_LABELS, FEATURE_NAMES, FEATURE_UNITS
 from .figstyle import (
@@ -72,7 +68,7 @@ def weights_figure(subjects: Sequence[SubjectMetrics], directory: Path,
         if index % columns == 0:
             ax.set_ylabel("Normalized weight (–)")
         if steps:
-            ax.set_xticks(_ticks(max(steps)))
+            ax.set_xticks(comparison_ticks(max(steps)))
     hide_unused(axes, len(subjects))
     handles, labels = axes[0][0].get_legend_handles_labels()
     order = [0, 3, 1, 4, 2, 5]  # legend columns fill first: extension above flexion
@@ -84,68 +80,7 @@ def weights_figure(subjects: Sequence[SubjectMetrics], directory: Path,
                 "per subject (cf. the paper's Fig. 5).")
 
 
-def pairs_figure(subject: SubjectMetrics, directory: Path, sources: Sequence[str],
-                 stem: str) -> FigureFile:
-    figure, axes = new_figure(7.5, 4.9, 2, 3, Margins(left_in=0.6, right_in=0.6, bottom_in=0.8,
-                                                      top_in=0.6, wspace=0.8, hspace=0.45),
-                              sharex=True)
-    steps = [c.comparison for c in subject.comparisons]
-    for f, name in enumerate(FEATURE_NAMES):
-        ax = axes[f // 3][f % 3]
-        weights = [c.weights_after[name] if c.weights_after else np.nan
-                   for c in subject.comparisons]
-        ax.plot(steps, weights, color=FEATURE_COLORS[name], marker="o", markersize=2.5)
-        ax.set_ylim(-1.05, 1.05)
-        ax.set_title(FEATURE_LABELS[name])
-        if f % 3 == 0:
-            ax.set_ylabel("Weight (–)")
-        if f // 3 == 1:
-            ax.set_xlabel("Comparison")
-        if steps:
-            ax.set_xticks(_ticks(max(steps), 8))
-        _pair_values(ax.twinx(), subject, f)
-    figure.suptitle(f"{subject.subject}: profiles compared and weights learned", x=0.01,
-                    y=0.995, ha="left", fontsize=10)
-    figure.legend(handles=[
-        Line2D([], [], color="0.3", marker="o", markersize=2.5, label="weight after answer"),
-        Line2D([], [], color="black", marker="o", linestyle="none", label="chosen"),
-        Line2D([], [], color="black", marker="s", markerfacecolor="none", linestyle="none",
-               label="discarded / equal")], loc="upper right", bbox_to_anchor=(1.0, 1.0),
-        ncol=3)
-    add_source(figure, sources)
-    return save(figure, directory, f"fig6_pairs_{stem}",
-                f"Pairs and weights, {subject.subject}",
-                f"Subject {subject.subject}: the two profiles' feature values at each comparison "
-                "(right axis; filled circle: chosen, open square: discarded or about equal) and "
-                "the weight of that feature after the answer (left axis, line) "
-                "(cf. the paper's Fig. 6).")
-
-
-def _pair_values(right: Axes, subject: SubjectMetrics, feature: int) -> None:
-    """The A and B values of one feature per comparison, chosen filled (two artists)."""
-    chosen: list[tuple[float, float]] = []
-    other: list[tuple[float, float]] = []
-    for c in subject.comparisons:
-        for position, pid in enumerate(c.pair):
-            if pid in subject.profiles:
-                point = (c.comparison + (position - 0.5) * 0.3,
-                         subject.profiles[pid].features[feature])
-                (chosen if c.chosen_id == pid else other).append(point)
-    for points, marker, face in ((chosen, "o", "black"), (other, "s", "none")):
-        if points:
-            x, y = zip(*points, strict=True)
-            right.plot(x, y, marker, markersize=4, color="black", markerfacecolor=face,
-                       markeredgewidth=0.8, linestyle="none")
-    name = FEATURE_NAMES[feature]
-    span = subject.protocol.features.ranges[feature]
-    pad = 0.1 * span.width
-    right.set_ylim(span.low - pad, span.high + pad)
-    right.set_ylabel(f"Feature ({FEATURE_UNITS[name]})", color="0.3")
-    right.grid(False)
-    right.spines["right"].set_visible(True)
-
-
-def _ticks(last: int, most: int = 12) -> list[int]:
+def comparison_ticks(last: int, most: int = 12) -> list[int]:
     step = 1 if last <= most else -(-last // most)
     return list(range(1, last + 1, step))
 

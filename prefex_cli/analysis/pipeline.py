@@ -30,7 +30,7 @@ from .group import group_metrics
 from .inputs import FileInfo, SubjectFiles, collect_files, group_files, identify
 from .report import build_report, render_html, render_markdown
 from .subject import SubjectMetrics
-from .subject_files import SubjectOutcome, analyze_subject_files, one_line
+from .subject_files import Problem, SubjectOutcome, analyze_subject_files, file_problem
 from .summary import RunInfo, build_summary, write_summary
 from .tables import build_tables, write_tables
 
@@ -65,14 +65,14 @@ def analyze_paths(paths: Iterable[Path | str], out_dir: Path,
     """Analyze session and validation files (or folders of them) into ``out_dir``."""
     tracker = _Tracker(progress)
     files, missing = collect_files(paths)
-    problems = [f"{path}: {problem}" for path, problem in missing]
+    problems: list[Problem] = list(missing)
     tracker.total = len(files) + 1
     infos: list[FileInfo] = []
     for path in files:
         try:
             infos.append(identify(path))
         except Exception as exc:  # any unreadable file is one line, never a traceback
-            problems.append(one_line(path, exc))
+            problems.append(file_problem(path, exc))
         tracker.step(f"identified {Path(path).name}")
     groups, warnings = group_files(infos)
     mvnx = dict(mvnx or {})
@@ -88,7 +88,7 @@ def analyze_paths(paths: Iterable[Path | str], out_dir: Path,
         analyzed = tuple(f for o in outcomes for f in o.files)
         if not subjects:
             tracker.finish("nothing to analyze")
-            return AnalysisResult(out_dir, (), analyzed, tuple(problems), tuple(warnings))
+            return AnalysisResult(out_dir, (), analyzed, _lines(problems), tuple(warnings))
         tracker.total = tracker.done + len(figure_jobs(subjects)) + 1
         result = _write_outputs(subjects, out_dir, analyzed, problems, warnings, executor,
                                 tracker)
@@ -115,15 +115,15 @@ def _analyze(groups: dict[str, SubjectFiles], mvnx: dict[str, Path], executor: E
 
 
 def _write_outputs(subjects: list[SubjectMetrics], out_dir: Path, analyzed: tuple[str, ...],
-                   problems: list[str], warnings: list[str], executor: Executor | None,
+                   problems: list[Problem], warnings: list[str], executor: Executor | None,
                    tracker: _Tracker) -> AnalysisResult:
     out_dir.mkdir(parents=True, exist_ok=True)
     group = group_metrics(subjects)
     figures = render_figures(subjects, group, out_dir / "figures",
                              lambda label: tracker.step(f"drew {label}"), executor)
     tables = write_tables(build_tables(subjects, group), out_dir / "tables")
-    run = RunInfo(datetime.now(UTC).isoformat(timespec="seconds"), analyzed,
-                  tuple(_split(p) for p in problems), tuple(warnings))
+    run = RunInfo(datetime.now(UTC).isoformat(timespec="seconds"), analyzed, tuple(problems),
+                  tuple(warnings))
     summary = write_summary(build_summary(subjects, group, run), out_dir / "summary.json")
     blocks = build_report(subjects, group, figures, run)
     html_path, md_path = out_dir / "report.html", out_dir / "report.md"
@@ -131,7 +131,7 @@ def _write_outputs(subjects: list[SubjectMetrics], out_dir: Path, analyzed: tupl
     md_path.write_text(render_markdown(blocks, out_dir), encoding="utf-8")
     tracker.step("wrote the report")
     return AnalysisResult(out_dir, tuple(s.subject for s in subjects), analyzed,
-                          tuple(problems), tuple(warnings), html_path, md_path, summary,
+                          _lines(problems), tuple(warnings), html_path, md_path, summary,
                           tuple(p for f in figures for p in (f.png, f.svg)), tuple(tables))
 
 
@@ -145,10 +145,8 @@ def _executor(stack: ExitStack, workers: int | None, subjects: int) -> Executor 
     return stack.enter_context(ProcessPoolExecutor(max_workers=count, mp_context=context))
 
 
-def _split(problem: str) -> tuple[str, str]:
-    """'file: problem' -> (file, problem) for summary.json."""
-    head, _, tail = problem.partition(": ")
-    return (head, tail) if tail else ("", problem)
+def _lines(problems: list[Problem]) -> tuple[str, ...]:
+    return tuple(f"{file}: {problem}" for file, problem in problems)
 
 
 class _Tracker:

@@ -36,7 +36,7 @@ def analyze_subject_files(files: SubjectFiles, mvnx_path: str | None) -> Subject
     session = _read(files.session, problems) if files.session else None
     validations = [v for v in (_read([p], problems) for p in files.validations)
                    if v is not None]
-    used = [*(session.segments or (session.path,) if session else ()),
+    used = [*((session.segments or (session.path,)) if session else ()),
             *(v.path for v in validations)]
     for data in (session, *validations):
         if data is not None and data.truncated:
@@ -73,15 +73,10 @@ def file_problem(path: str, exc: BaseException) -> Problem:
     return path, _flat(f"cannot be read ({type(exc).__name__}: {exc})")
 
 
-def one_line(path: str, exc: BaseException) -> str:
-    file, problem = file_problem(path, exc)
-    return f"{file}: {problem}"
-
-
 def _read(paths: list[str], problems: list[Problem]) -> SessionData | None:
     try:
         return read_segments(paths) if len(paths) > 1 else read_session(paths[0])
-    except Exception as exc:  # noqa: BLE001 - decoders raise more than SessionFileError
+    except Exception as exc:  # decoders raise more than SessionFileError
         problems.append(file_problem(paths[0], exc))
         return None
 
@@ -90,7 +85,7 @@ def _mvnx(path: str, session: SessionData, problems: list[Problem], warnings: li
           ) -> tuple[MocapBlock | None, str]:
     try:
         recording = read_mvnx(path)
-    except Exception as exc:  # noqa: BLE001 - XML parsers raise several kinds
+    except Exception as exc:  # XML parsers raise several kinds
         problems.append(file_problem(path, exc))
         return None, ""
     if not recording.has_contacts:

@@ -5,7 +5,16 @@ from __future__ import annotations
 import typer
 
 from .. import __version__
-from . import batch_cmd, exo_cmd, inspect_cmd, protocol_cmd, run_cmd, session_cmd
+from . import (
+    analyze_cmd,
+    batch_cmd,
+    demo_cmd,
+    exo_cmd,
+    inspect_cmd,
+    protocol_cmd,
+    run_cmd,
+    session_cmd,
+)
 from .common import set_debug
 
 app = typer.Typer(
@@ -36,7 +45,8 @@ def _root(
     set_debug(debug)
 
 
-for module in (batch_cmd, protocol_cmd, session_cmd, run_cmd, inspect_cmd, exo_cmd):
+for module in (demo_cmd, session_cmd, run_cmd, analyze_cmd, inspect_cmd, batch_cmd,
+               protocol_cmd, exo_cmd):
     module.register(app)
 
 

@@ -105,7 +105,7 @@ def validate(
     """Validate the preferred profile against perturbed versions, in random order."""
 
     def go() -> None:
-        data = read_session(session_file)
+        data = read_session(session_file, telemetry=False)
         spec = (load_protocol(protocol) if protocol is not None
                 else recorded_protocol(data.metadata, str(session_file)))
         settings = _settings(spec, subject or data.subject, out, exo, key_file, participant,

@@ -8,8 +8,8 @@ of the 50 samples, keeping harmonics 1-8), knee sign flipped so flexion is posit
     f(u) = mean + sum_k cos_k cos(2 pi k u) + sin_k sin(2 pi k u),   u in [0, 1) of the cycle
 
 Residual against the 50 samples: hip RMS 0.022 deg (max 0.064), knee RMS 0.056 deg (max 0.13).
-On the fit the hip reaches its maximum flexion (25.3 deg) at 88.8 %GC (late swing) and its
-maximum extension (-16.8 deg) at 52 %GC; the knee peaks (58.2 deg) at 71.6 %GC. The normative
+On the fit the hip reaches its maximum flexion (25.3 deg) at 88.7 %GC (late swing) and its
+maximum extension (-16.8 deg) at 52 %GC; the knee peaks (58.4 deg) at 71.6 %GC. The normative
 cycle's toe-off is taken at 60 %GC (stance to swing 1.5), the textbook value.
 
 Reshaping (stance-to-swing ratio r, toe-off at T = r / (1 + r) of the cycle): the real phase v

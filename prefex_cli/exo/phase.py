@@ -12,7 +12,7 @@ Method (heel strike from the hip angle plus the previous stride time):
    The search starts by looking for a minimum, so a start in the descending part of the cycle
    can never yield a false maximum.
 3. The hip's maximum flexion comes in late swing, a fixed fraction of the stride before heel
-   strike (``max_to_heel_strike_pct``, 11.2 %GC on the normative cycle, which the walker keeps
+   strike (``max_to_heel_strike_pct``, 11.3 %GC on the normative cycle, which the walker keeps
    for every stance-to-swing ratio; see gait_model). Stride time ``T`` = the mean of the last
    ``strides_averaged`` (3) intervals between maxima in [0.4, 3] s (the prior ``prior_stride_s``
    until the first); an interval off the mean by more than ``restart_fraction`` (8 %, about

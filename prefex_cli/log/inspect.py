@@ -49,6 +49,9 @@ def inspect_file(path: str | Path) -> Inspection:
     preferred = end.data.get("preferred_id") if end is not None else None
     if preferred is None and session.learning:
         preferred = session.learning[-1].get("preferred_id")
+    validation = metadata.get("validation")
+    if preferred is None and isinstance(validation, dict):
+        preferred = validation.get("preferred_id")
     protocol = metadata.get("protocol")
     planned = protocol.get("comparisons") if isinstance(protocol, dict) else None
     segment = metadata.get("segment")
@@ -103,7 +106,7 @@ def inspection_lines(inspection: Inspection) -> list[str]:
     if i.kind == "session":
         planned = f" of {i.comparisons_planned}" if i.comparisons_planned is not None else ""
         lines.append(f"Comparisons: {len(i.answers)}{planned} answered")
-        lines.append(f"Preferred:   {_preferred(i)}")
+    lines.append(f"Preferred:   {_preferred(i)}")
     lines.append("Channels:")
     width = max((len(topic) for topic, _ in i.channels), default=0)
     lines += [f"  {topic:<{width}}  {count:>7} messages" for topic, count in i.channels]

@@ -64,7 +64,7 @@ def session_from_scan(scan: FileScan) -> SessionData:
         telemetry=telemetry, mocap=mocap,
         truncated=not scan.complete or salvage.get("end_lost") == "true",
         segments=(scan.path,), telemetry_log_time_ns=telemetry_ns,
-        mocap_log_time_ns=mocap_ns)
+        mocap_log_time_ns=mocap_ns, salvaged_from=salvage.get("source"))
 
 
 @contextmanager

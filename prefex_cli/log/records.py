@@ -51,6 +51,9 @@ class SessionData:
         default_factory=lambda: np.zeros(0, dtype=np.int64))
     mocap_log_time_ns: NDArray[np.int64] = field(
         default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: The crashed file this one was salvaged from (then ``truncated`` says whether its end
+    #: was lost), None for a file as its writer left it.
+    salvaged_from: str | None = None
 
     @property
     def kind(self) -> str:

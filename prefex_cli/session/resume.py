@@ -21,7 +21,7 @@ from ..protocol import ProtocolSpec, load_protocol, parse_protocol
 def prepare_resume(path: Path, protocol_path: Path | None) -> tuple[SessionData, ProtocolSpec]:
     """Read (salvaging if needed) the session to resume and the protocol to continue it with."""
     data = read_session(path)
-    if data.truncated:
+    if data.truncated and data.salvaged_from is None:  # not yet salvaged by an earlier resume
         backup = path.with_name(path.name + ".crashed")
         shutil.copyfile(path, backup)
         repaired = path.with_name(path.name + ".salvaged")

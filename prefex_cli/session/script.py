@@ -158,7 +158,7 @@ def run_script(script: StudyScript, frontend: Frontend,
                 raise ProtocolError(script.source, f"steps[{index}]", "expected a session "
                                     "step before validate", show_got=False)
             settings = replace(script.base, out=script.validation_path())
-            session = read_session(script.session_path())
+            session = read_session(script.session_path(), telemetry=False)
             with frontend(settings) as (observer, keys):
                 run_validation(settings, session, observer, keys)
             written.append(settings.out)

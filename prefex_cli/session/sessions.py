@@ -93,7 +93,8 @@ def run_validation(settings: SessionSettings, session: SessionData,
              "walker": settings.exo.walker_seed}
     batch = Batch.from_records(session.metadata["batch"], int(session.metadata["seeds"]["batch"]))
     trials = plan_validation(preferred, settings.protocol.validation,
-                             np.random.default_rng([seed, 3]))
+                             np.random.default_rng([seed, 3]),
+                             settings.protocol.safety.torque_limit_nm)
     profiles = {str(t.perturbed.id): {**t.perturbed.as_dict(), "label": t.perturbed.label}
                 for t in trials}
     extra = {"validation": {"source_session": session.path, "preferred_id": preferred.id,

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..answers import Answer
-from ..profiles import TorqueProfile
+from ..profiles import FEATURE_NAMES, TorqueProfile
 from ..protocol import SignRule, ValidationSpec
 from .comparison import ComparisonRunner
 
@@ -45,8 +45,12 @@ class ValidationResult:
 
 
 def plan_validation(preferred: TorqueProfile, spec: ValidationSpec,
-                    rng: np.random.Generator) -> list[ValidationTrial]:
-    """The validation comparisons, in the order they will be walked."""
+                    rng: np.random.Generator, torque_limit_nm: float) -> list[ValidationTrial]:
+    """The validation comparisons, in the order they will be walked.
+
+    A perturbed peak torque may leave the batch range but never the torque limit: it is
+    clamped to ``torque_limit_nm`` (the device would refuse the profile otherwise).
+    """
     jobs = [group for group in spec.groups for _ in range(spec.repeats)]
     order = rng.permutation(len(jobs))
     trials = []
@@ -57,7 +61,9 @@ def plan_validation(preferred: TorqueProfile, spec: ValidationSpec,
         else:
             sign = 1 if spec.signs is SignRule.PLUS else -1
         moved = preferred.perturbed(group, sign, spec.torque_delta_nm, spec.time_delta_pct)
-        perturbed = replace(moved, id=PERTURBED_ID_BASE + index)
+        features = tuple(min(v, torque_limit_nm) if name.endswith("peak_torque") else v
+                         for name, v in zip(FEATURE_NAMES, moved.features, strict=True))
+        perturbed = replace(moved, features=features, id=PERTURBED_ID_BASE + index)
         trials.append(ValidationTrial(index, group, sign, perturbed, bool(rng.random() < 0.5)))
     return trials
 

@@ -18,9 +18,11 @@ from prefex_cli.exo import auth
 from prefex_cli.exo.base import LinkState
 from prefex_cli.exo.capabilities import device_hello
 from prefex_cli.exo.channel import new_channel
-from prefex_cli.exo.messages import Auth, Hello, StateReason
+from prefex_cli.exo.clock_sync import ClockOffsetFilter, round_trip
+from prefex_cli.exo.messages import SAMPLE_DTYPE, Auth, Hello, StateReason
 from prefex_cli.exo.network import NetworkExo, parse_address
 from prefex_cli.exo.server import ServerConfig
+from prefex_cli.exo.telemetry_inbox import TelemetryInbox
 from prefex_cli.protocol import SafetySpec
 from prefex_cli.session.clock import RealClock
 
@@ -66,6 +68,43 @@ def test_connects_streams_every_sample_and_estimates_the_clock_offset() -> None:
             exo.close()
         wait_for(lambda: bool(server.device.faults), 1.0)
         assert server.device.faults[-1].reason is StateReason.HOST_SAFE_STOP
+
+
+def test_clock_offset_from_round_trips_takes_the_least_delayed() -> None:
+    # device clock = host clock + 5 s; legs of 1 ms and 3 ms, device holds 0.5 ms
+    sample = round_trip(t1=10.0, t2=15.001, t3=15.0015, t4=10.0045)
+    assert sample.offset_s == pytest.approx(4.999) and sample.delay_s == pytest.approx(0.004)
+    estimate = ClockOffsetFilter(window=3)
+    estimate.add(sample)
+    estimate.add(round_trip(10.0, 15.0002, 15.0003, 10.0005))  # symmetric 0.2 ms legs
+    assert estimate.best.offset_s == pytest.approx(5.0)
+    for _ in range(3):
+        estimate.add(round_trip(10.0, 15.01, 15.01, 10.03))  # pushes the good one out
+    assert estimate.best.offset_s == pytest.approx(4.995)
+
+
+def wire(indices: list[int], start_s: float = 0.0) -> np.ndarray:
+    samples = np.zeros(len(indices), dtype=SAMPLE_DTYPE)
+    samples["sample_index"] = indices
+    samples["device_time_s"] = start_s + np.arange(len(indices)) * 0.002
+    samples["flags"] = [1 if i % 2 else 0 for i in range(len(indices))]
+    return samples
+
+
+def test_the_inbox_counts_gaps_and_spots_a_restarted_device() -> None:
+    inbox = TelemetryInbox()
+    assert inbox.add(wire([0, 1, 2], 0.0)) == []
+    assert inbox.add(wire([5, 6], 0.01)) == [
+        ("telemetry_gap", "2 samples missing before sample index 5")]
+    assert inbox.lost_samples == 2
+    assert inbox.reconnected(device_time_s=0.5) == []  # clock went on: a gap, not a restart
+    kinds = [kind for kind, _ in inbox.reconnected(device_time_s=0.001)]
+    assert kinds == ["device_restarted"]
+    assert inbox.add(wire([0, 1], 0.002)) == [] and inbox.lost_samples == 2
+    block = inbox.take()
+    assert len(block) == 7 and block.heel_strike[:, 0].tolist() == [False, True, False, False,
+                                                                     True, False, True]
+    assert len(inbox.take()) == 0
 
 
 def test_an_unreachable_device() -> None:
@@ -123,7 +162,7 @@ def rogue_device(proof_key: bytes, tag_key: bytes) -> tuple[int, threading.Threa
             keys = auth.session_keys(tag_key, host_nonce, nonce)
             channel.encoder.key = keys.device_to_host
             channel.send(Auth(auth.device_proof(proof_key, b"\0" * 32)))
-        time.sleep(0.5)
+        time.sleep(0.2)
         channel.close()
         listener.close()
 

@@ -10,10 +10,13 @@ from __future__ import annotations
 import socket
 import struct
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+from prefex_cli.cli.main import app
 from prefex_cli.errors import AuthenticationError, LinkLost
 from prefex_cli.exo import auth
 from prefex_cli.exo.auth import hello_key
@@ -289,3 +292,11 @@ def test_a_silent_host_can_be_replaced() -> None:
             first.close()
         assert any("replaced the silent host" in line
                    for line in server.log_lines)  # type: ignore[attr-defined]
+
+
+def test_serve_refuses_a_missing_key_file(tmp_path: Path) -> None:
+    result = CliRunner().invoke(app, ["exo", "serve", "--key-file", str(tmp_path / "no.key")])
+    assert result.exit_code == 1
+    assert result.output.replace("\n", " ").strip() == (
+        f"Error: {tmp_path / 'no.key'}: no such key file (make one with `prefex exo keygen "
+        f"--out {tmp_path / 'no.key'}`)")

@@ -69,6 +69,7 @@ def test_salvage_rewrites_a_cut_file_into_a_finished_one(tmp_path: Path,
     assert report.end_lost and report.comparisons == 2 and report.stopped_by
     before, after = read_session(cut), read_session(out)
     assert after.truncated and before.truncated
+    assert after.salvaged_from == str(cut) and before.salvaged_from is None
     assert after.learning == before.learning and after.events == before.events
     np.testing.assert_array_equal(after.telemetry.hip_angle_deg, before.telemetry.hip_angle_deg)
     with open(out, "rb") as stream:  # a finished file: the summary is there

@@ -7,8 +7,10 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from prefex_cli.cli.main import app
+from prefex_cli.log.synthetic import ORIGIN_NS, synthetic_metadata
+from prefex_cli.log.writer import SessionWriter
 
-from .conftest import Written
+from .conftest import SMALL, Written
 
 runner = CliRunner()
 
@@ -75,3 +77,34 @@ def test_inspect_errors_are_one_line(tmp_path: Path) -> None:
     assert result.exit_code == 1
     assert result.output == (f"Error: {tmp_path / 'notes.txt'}: not an MCAP file (it does not "
                              "start with the MCAP magic bytes)\n")
+
+
+def test_inspect_a_validation_file(tmp_path: Path) -> None:
+    metadata = synthetic_metadata(SMALL, kind="validation")
+    preferred = {k: v for k, v in metadata["batch"][3].items() if k != "id"}
+    metadata["validation"] = {"source_session": "s1.mcap", "preferred_id": 3,
+                              "preferred_profile": preferred}
+    path = tmp_path / "s1-val.mcap"
+    at = ORIGIN_NS
+    with SessionWriter.create(path, metadata) as writer:
+        writer.event("validation_trial", {"index": 0, "group": "peak_torques", "sign": 1,
+                                          "preferred_id": 3, "perturbed_id": 2000,
+                                          "order": "preferred_first"}, at + 10**9)
+        writer.event("validation_result", {"index": 0, "group": "peak_torques", "sign": 1,
+                                           "answer": "A", "preferred_chosen": True},
+                     at + 50 * 10**9)
+        writer.event("validation_result", {"index": 1, "group": "rise_times", "sign": -1,
+                                           "answer": "equal", "preferred_chosen": None},
+                     at + 100 * 10**9)
+    result = runner.invoke(app, ["inspect", str(path)])
+    assert result.exit_code == 0, result.output
+    assert result.output.splitlines() == [
+        f"File:        {path} (0.0 MB)",
+        "Format:      prefex validation file, format 1, written by prefex 0.1.0",
+        "Subject:     S1", "Created:     2024-01-01T00:00:00Z",
+        "Duration:    100.0 s of log time", "State:       complete",
+        f"Preferred:   {PREFERRED[3]}", "Channels:",
+        *[line if "/prefex/events" not in line else "  /prefex/events              3 messages"
+          for line in _channels(0, 0, 0, 0, 0)],
+        "Validation:", "  peak_torques +: A, preferred chosen",
+        "  rise_times -: equal, about equal"]

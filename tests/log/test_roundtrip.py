@@ -149,7 +149,8 @@ def test_nan_is_written_as_null_and_read_back_as_nan(tmp_path: Path) -> None:
     block.torque_measured_nm[5, 1] = np.nan
     path = tmp_path / "n.mcap"
     path.write_bytes(_write([block], [0]))
-    assert b"NaN" not in path.read_bytes()
+    payloads = [p for _, p in scan_file(path).messages[TELEMETRY_BLOCK_TOPIC]]
+    assert b"NaN" not in b"".join(payloads) and b"null" in payloads[0]
     session = read_session(path)
     assert np.isnan(session.telemetry.torque_measured_nm[5, 1])
     assert np.isnan(session.telemetry.torque_measured_nm).sum() == 1

@@ -120,3 +120,18 @@ def test_abort_keeps_answers_and_resume_gives_the_same_result(
     for key in ("pair", "preferred_id", "weights_mean", "p_best", "samples"):
         assert final[key] == final_full[key]
     assert resumed.preferred == full.preferred
+
+
+def test_perturbed_torque_never_exceeds_the_limit() -> None:
+    import numpy as np
+
+    from prefex_cli.profiles import TorqueProfile
+    from prefex_cli.protocol import SignRule, ValidationSpec
+    from prefex_cli.session.validation import plan_validation
+
+    preferred = TorqueProfile((7.5, 12.0, 15.0, 7.9, 60.0, 15.0), id=3)
+    spec = ValidationSpec(groups=("peak_torques",), signs=SignRule.PLUS)
+    (trial,) = plan_validation(preferred, spec, np.random.default_rng(0), torque_limit_nm=9.0)
+    assert trial.perturbed["extension_peak_torque"] == 9.0
+    assert trial.perturbed["flexion_peak_torque"] == 9.0
+    assert trial.perturbed.id == 2000

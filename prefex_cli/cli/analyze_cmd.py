@@ -1,0 +1,83 @@
+"""``prefex analyze PATHS... --out DIR``: the paper's analysis of session files, as a report.
+
+Exit status: 0 when at least one subject was analyzed (files that could not be used are listed
+as ``Skipped: FILE: PROBLEM`` lines on stderr), 1 when nothing could be analyzed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from ..analysis.pipeline import AnalysisResult, analyze_paths
+from ..errors import UsageError
+from .common import console, err_console, fail, run
+
+
+def register(app: typer.Typer) -> None:
+    app.command("analyze")(analyze)
+
+
+def analyze(
+    paths: list[Path] = typer.Argument(..., help="Session and validation files (.mcap), or "
+                                       "folders searched recursively for them."),
+    out: Path = typer.Option(..., "--out", "-o", help="Report folder (created): report.html, "
+                             "report.md, summary.json, tables/, figures/."),
+    mvnx: list[str] | None = typer.Option(None, "--mvnx", help="SUBJECT=FILE.mvnx: an XSens "
+                                          "MVNX export for that subject's session (repeat "
+                                          "for several subjects)."),
+    workers: int | None = typer.Option(None, "--workers", min=1, help="Processes to use "
+                                       "(default: the CPU count, up to 4)."),
+) -> None:
+    """Analyze sessions as in the paper: features, weights, validation, gait, power, PR."""
+
+    def go() -> AnalysisResult:
+        recordings = parse_mvnx_options(mvnx or [])
+        return analyze_with_progress(paths, out, recordings, workers)
+
+    result = run(go)
+    if not result.ok:
+        raise fail(f"nothing could be analyzed ({len(result.problems)} file(s) skipped)")
+
+
+def parse_mvnx_options(values: Sequence[str]) -> dict[str, Path]:
+    recordings: dict[str, Path] = {}
+    for value in values:
+        subject, sep, file = value.partition("=")
+        if not sep or not subject.strip() or not file.strip():
+            raise UsageError(f"--mvnx: expected SUBJECT=FILE.mvnx, got {value!r}")
+        if subject.strip() in recordings:
+            raise UsageError(f"--mvnx: subject {subject.strip()} given twice")
+        recordings[subject.strip()] = Path(file.strip())
+    return recordings
+
+
+def analyze_with_progress(paths: Sequence[Path], out: Path,
+                          mvnx: dict[str, Path] | None = None,
+                          workers: int | None = None) -> AnalysisResult:
+    """Run the analysis with a progress bar; print what was skipped and where the report is."""
+    columns = (TextColumn("{task.description:<34}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn())
+    with Progress(*columns, console=console, transient=True,
+                  disable=not console.is_terminal) as progress:
+        task = progress.add_task("analyzing", total=None)
+
+        def on_progress(what: str, done: int, total: int) -> None:
+            progress.update(task, description=what[:34], completed=done, total=total)
+
+        result = analyze_paths(list(paths), out, mvnx, on_progress, workers)
+    for line in result.problems:
+        err_console.print(f"Skipped: {line}", markup=False, soft_wrap=True)
+    for line in result.warnings:
+        err_console.print(f"Warning: {line}", markup=False, soft_wrap=True)
+    if result.ok and result.report_html is not None:
+        console.print(f"Analyzed {len(result.subjects)} subject(s) from "
+                      f"{len(result.analyzed)} file(s): {', '.join(result.subjects)}",
+                      markup=False, soft_wrap=True)
+        console.print(f"Report: {result.report_html}", markup=False, soft_wrap=True)
+        console.print(f"Summary: {result.summary_json}; tables and figures in {out}",
+                      markup=False, soft_wrap=True)
+    return result

@@ -44,8 +44,10 @@ class ComparisonRunner:
         def info(phase: Phase, label: str) -> PhaseInfo:
             return PhaseInfo(phase, title, number, total, label, 0.0, 0.0, attempt)
 
-        driver.exo.set_assistance(False)
-        driver.exo.set_profile(profile_a)
+        if not (driver.command(lambda: driver.exo.set_assistance(False))
+                and driver.command(lambda: driver.exo.set_profile(profile_a))):
+            self._repeat(number, Outcome.LINK_LOST)
+            return None
         a = driver.run(info(Phase.TRIAL_A, f"A: {_name(profile_a)}"), timing.trial_s, True,
                        profile_a.id)
         if a.outcome is not Outcome.COMPLETED:
@@ -55,7 +57,9 @@ class ComparisonRunner:
         if gap.outcome is not Outcome.COMPLETED:
             self._repeat(number, gap.outcome)
             return None
-        driver.exo.set_profile(profile_b)
+        if not driver.command(lambda: driver.exo.set_profile(profile_b)):
+            self._repeat(number, Outcome.LINK_LOST)
+            return None
         b = driver.run(info(Phase.TRIAL_B, f"B: {_name(profile_b)}"), timing.trial_s, True,
                        profile_b.id)
         if b.outcome is not Outcome.COMPLETED:

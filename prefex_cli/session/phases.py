@@ -15,7 +15,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ..errors import SessionAborted
+from ..errors import LinkLost, SessionAborted
 from ..exo.base import Acquisition, Exoskeleton, LinkState, MocapBlock, TelemetryBlock
 from ..log.writer import SessionWriter
 from .clock import Clock
@@ -101,10 +101,11 @@ class PhaseDriver:
                                               info.profile_label, start, deadline, info.attempt))
         self.event("phase_start", phase=str(info.phase), comparison=info.comparison,
                    profile_id=profile_id, attempt=info.attempt)
-        self.exo.set_assistance(assist)
         blocks: list[TelemetryBlock] = []
         outcome = Outcome.COMPLETED
-        while True:
+        if not self.command(lambda: self.exo.set_assistance(assist)):
+            outcome = Outcome.LINK_LOST
+        while outcome is Outcome.COMPLETED:
             now = self.clock.now_s()
             if now >= deadline and (until is None or until()):
                 break
@@ -133,6 +134,15 @@ class PhaseDriver:
                    profile_id=profile_id, attempt=info.attempt, outcome=str(outcome))
         return PhaseResult(outcome, TelemetryBlock.concat(blocks))
 
+    def command(self, send: Callable[[], None]) -> bool:
+        """Send a command to the device; False if the link dropped (ridden out, re-armed)."""
+        try:
+            send()
+        except LinkLost:
+            self._ride_out_link_loss()
+            return False
+        return True
+
     def _keys(self, on_key: Callable[[str], bool] | None) -> str | None:
         for raw in self.keys.poll(self.clock.now_s()):
             key = raw.lower()
@@ -153,7 +163,7 @@ class PhaseDriver:
 
     def _pause(self, info: PhaseInfo, assist: bool) -> float:
         """Assistance off, session clock stopped until P is pressed again; returns paused s."""
-        self.exo.set_assistance(False)
+        self.command(lambda: self.exo.set_assistance(False))
         started = self.clock.now_s()
         self.event("pause", reason="key", phase=str(info.phase), comparison=info.comparison)
         self.observer.notice("Paused: assistance off. Press P to continue, Q to quit.")
@@ -172,7 +182,7 @@ class PhaseDriver:
         self.event("resume", paused_s=round(paused_s, 3))
         self.observer.notice("Resumed.")
         if assist:
-            self.exo.set_assistance(True)
+            self.command(lambda: self.exo.set_assistance(True))
         return paused_s
 
     def _ride_out_link_loss(self) -> None:
@@ -184,16 +194,23 @@ class PhaseDriver:
         self.writer.flush()
         started = self.clock.now_s()
         wall_started = time.monotonic()
-        while self.exo.link_state() is LinkState.LOST:
-            if time.monotonic() - wall_started > LINK_WAIT_S:
-                raise SessionAborted(f"the exoskeleton did not come back within {LINK_WAIT_S:g} s")
-            self.clock.sleep_until(self.clock.now_s() + self.step_s)
-            if self.clock.is_virtual:
-                time.sleep(0.01)  # a real device reconnects in wall time
-            if Key.QUIT in [k.lower() for k in self.keys.poll(self.clock.now_s())]:
-                raise SessionAborted("aborted by the experimenter (Q) while the link was down")
-        self.exo.rearm()
-        self.exo.set_assistance(False)
+        while True:
+            while self.exo.link_state() is LinkState.LOST:
+                if time.monotonic() - wall_started > LINK_WAIT_S:
+                    raise SessionAborted("the exoskeleton did not come back within "
+                                         f"{LINK_WAIT_S:g} s")
+                self.clock.sleep_until(self.clock.now_s() + self.step_s)
+                if self.clock.is_virtual:
+                    time.sleep(0.01)  # a real device reconnects in wall time
+                if Key.QUIT in [k.lower() for k in self.keys.poll(self.clock.now_s())]:
+                    raise SessionAborted("aborted by the experimenter (Q) while the link was "
+                                         "down")
+            try:
+                self.exo.rearm()
+                self.exo.set_assistance(False)
+                break
+            except LinkLost:
+                continue  # dropped again while re-arming: keep waiting
         self.pump()
         self.event("link_restored", detail="re-armed", down_s=round(self.clock.now_s() - started,
                                                                      3))

@@ -80,6 +80,10 @@ class PhaseDriver:
             frames: MocapBlock = self.mocap.read_frames()
             if len(frames):
                 self.writer.mocap(frames, self.origin_ns)
+        # A networked device also reports finer link events (connected, telemetry gaps,
+        # device restarted, ...): they go into the log as they are.
+        for link_event in getattr(self.exo, "drain_events", list)():
+            self.event("device_link", link_event=link_event.kind, message=link_event.message)
         self.observer.tick(self.clock.now_s(), block, self.exo.link_state())
         return block
 

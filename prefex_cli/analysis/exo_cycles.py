@@ -7,8 +7,10 @@ switches are left out).
 
 Power per cycle: P(s) = omega(s) * tau(s) (prefex_cli/power.py), omega the encoder hip velocity
 and tau the *commanded* torque, as in the paper's Methods. The preferred-profile torque curve
-uses the *measured* (applied) torque. PR per cycle = power_ratio over the cycle's first 100
-points (the 101st repeats the next cycle's start); a profile's PR is the mean over its cycles.
+uses the *measured* (applied) torque. PR per cycle = power_ratio over the cycle's telemetry
+samples (heel strike included, next heel strike excluded); a profile's PR is the mean over its
+cycles. (On the 101 normalized points the count of samples of each sign, hence PR, would be
+quantized to about 1 %GC.)
 """
 
 from __future__ import annotations
@@ -74,7 +76,11 @@ def leg_cycles(telemetry: TelemetryBlock, leg: int) -> LegCycles:
     velocity = cycle(telemetry.hip_velocity_deg_s[:, leg])
     command = cycle(telemetry.torque_command_nm[:, leg])
     power = joint_power_w(velocity, command)
-    ratios = np.array([power_ratio(row[:-1]) for row in power], dtype=float)
+    # PR from the cycle's own samples (the sign split is finer at 500 Hz than on 101 points)
+    samples = joint_power_w(telemetry.hip_velocity_deg_s[:, leg],
+                            telemetry.torque_command_nm[:, leg])
+    ratios = np.array([power_ratio(samples[a:b]) for a, b in zip(first, last, strict=True)],
+                      dtype=float)
     return LegCycles(cycles, strikes, start_profile, assisted,
                      cycle(telemetry.hip_angle_deg[:, leg]), velocity,
                      cycle(telemetry.torque_measured_nm[:, leg]), power, ratios)

@@ -121,7 +121,7 @@ def source_text(figure: Figure, sources: Sequence[str] = (), artist: Text | None
                 ) -> Text:
     """Create (or, given ``artist``, update) the figure's source note."""
     names = ", ".join(sources) if sources else "no file"
-    text = textwrap.shorten(f"Source: {names}", width=240, placeholder=" ...")
+    text = textwrap.shorten(f"Source: {names}", width=420, placeholder=" ...")
     wrapped = "\n".join(textwrap.wrap(text, width=int(figure.get_figwidth() * 19)))
     if artist is not None:
         artist.set_text(wrapped)
@@ -137,3 +137,8 @@ def save(figure: Figure, directory: Path, name: str, title: str, caption: str) -
     figure.savefig(svg)
     plt.close(figure)
     return FigureFile(name, title, caption, png, svg)
+
+
+def close_all() -> None:
+    """Release every open figure (after a drawing failed half-way)."""
+    plt.close("all")

@@ -13,7 +13,7 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 
-from .figstyle import FigureFile, styled
+from .figstyle import FigureFile, close_all, styled
 from .figures_gait import (
     power_ratio_figure,
     preferred_figure,
@@ -61,13 +61,18 @@ def figure_jobs(subjects: Sequence[SubjectMetrics]) -> list[FigureJob]:
 
 
 def draw(job: FigureJob, subjects: Sequence[SubjectMetrics], group: GroupMetrics,
-         directory: Path) -> list[FigureFile]:
-    """Draw one job's figures (none when there is no data)."""
-    with styled():
-        drawn = _draw(job, subjects, group, directory)
+         directory: Path) -> tuple[list[FigureFile], str | None]:
+    """Draw one job's figures (none when there is no data), and what went wrong if anything:
+    a figure that cannot be drawn must not cost the report."""
+    try:
+        with styled():
+            drawn = _draw(job, subjects, group, directory)
+    except Exception as exc:  # reported as one line, the report goes on
+        close_all()
+        return [], f"figure '{job.label}' could not be drawn ({type(exc).__name__}: {exc})"
     if isinstance(drawn, list):
-        return drawn
-    return [drawn] if drawn is not None else []
+        return drawn, None
+    return ([drawn] if drawn is not None else []), None
 
 
 def _draw(job: FigureJob, subjects: Sequence[SubjectMetrics], group: GroupMetrics,
@@ -92,23 +97,26 @@ def _draw(job: FigureJob, subjects: Sequence[SubjectMetrics], group: GroupMetric
 
 def render_figures(subjects: Sequence[SubjectMetrics], group: GroupMetrics, directory: Path,
                    step: FigureStep | None = None, executor: Executor | None = None
-                   ) -> list[FigureFile]:
+                   ) -> tuple[list[FigureFile], list[str]]:
     """Draw every figure into ``directory`` (in ``executor`` if given), in report order;
-    ``step(label)`` is called as each one is done."""
+    ``step(label)`` is called as each job is done. Returns the figures and the problems."""
     jobs = figure_jobs(subjects)
-    drawn: list[FigureFile] = []
     if executor is None:
+        results = []
         for job in jobs:
-            drawn += draw(job, subjects, group, directory)
+            results.append(draw(job, subjects, group, directory))
             if step is not None:
                 step(job.label)
-        return drawn
-    futures = [executor.submit(draw, job, list(subjects), group, directory) for job in jobs]
-    for job, future in zip(jobs, futures, strict=True):
-        drawn += future.result()
-        if step is not None:
-            step(job.label)
-    return drawn
+    else:
+        futures = [executor.submit(draw, job, list(subjects), group, directory)
+                   for job in jobs]
+        results = []
+        for job, future in zip(jobs, futures, strict=True):
+            results.append(future.result())
+            if step is not None:
+                step(job.label)
+    figures = [figure for drawn, _ in results for figure in drawn]
+    return figures, [error for _, error in results if error is not None]
 
 
 def source_names(subjects: Sequence[SubjectMetrics]) -> list[str]:

@@ -13,6 +13,7 @@ from matplotlib.axes import Axes
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from ..power import joint_power_w
 from .figstyle import (
@@ -112,7 +113,8 @@ def stance_swing_figure(subjects: Sequence[SubjectMetrics], directory: Path,
              if any(math.isfinite(c.stance_swing_ratio) for c in s.comparisons)]
     if not shown:
         return None
-    figure, axes = new_figure(6.5, 3.4, margins=Margins(left_in=0.75, right_in=0.9))
+    figure, axes = new_figure(6.5, 3.4, margins=Margins(left_in=0.75, right_in=0.9,
+                                                        top_in=0.4))
     ax = axes[0][0]
     for index, s in shown:
         ax.plot([c.comparison for c in s.comparisons],
@@ -125,7 +127,8 @@ def stance_swing_figure(subjects: Sequence[SubjectMetrics], directory: Path,
     ax.set_xticks(range(1, last + 1, 1 if last <= 12 else max(1, last // 10)))
     _legend_right(figure, ax, 0.85)
     sources_used = sorted({s.stance_swing_source for _, s in shown})
-    add_source(figure, [*sources, f"stance/swing from {' and '.join(sources_used)}"])
+    ax.set_title(f"Stance/swing from {' and '.join(sources_used)}", fontsize=8.5)
+    add_source(figure, sources)
     return save(figure, directory, "fig8_stance_swing", "Stance-to-swing ratios",
                 "Stance over swing time during the trials of each comparison, both legs "
                 "(cf. the paper's Fig. 8).")
@@ -139,16 +142,18 @@ def power_ratio_figure(subjects: Sequence[SubjectMetrics], group: GroupMetrics,
         color = subject_color(index)
         ax.plot([index - 0.15, index + 0.15], [s.pr_chosen_mean, s.pr_discarded_mean],
                 color="0.6", linewidth=0.8, zorder=1)
-        ax.plot(index - 0.15, s.pr_chosen_mean, "o", color=color, markersize=7, zorder=2,
-                label="chosen" if index == 0 else None)
+        ax.plot(index - 0.15, s.pr_chosen_mean, "o", color=color, markersize=7, zorder=2)
         ax.plot(index + 0.15, s.pr_discarded_mean, "o", color=color, alpha=0.35,
-                markersize=7, zorder=2, label="discarded" if index == 0 else None)
+                markersize=7, zorder=2)
     ax.set_xticks(range(len(subjects)), [s.subject for s in subjects])
     ax.set_xlim(-0.6, len(subjects) - 0.4)
     ax.set_ylabel("Power ratio PR (–)\nmean|P−| / mean(P+)")
     ax.grid(axis="x", visible=False)
     ax.set_title(describe_test(group), fontsize=8.5)
-    ax.legend(loc="best")
+    ax.legend(handles=[
+        Line2D([], [], marker="o", color="0.3", linestyle="none", label="chosen (left)"),
+        Line2D([], [], marker="o", color="0.3", alpha=0.35, linestyle="none",
+               label="discarded (right)")], loc="best")
     add_source(figure, sources)
     return save(figure, directory, "fig9_power_ratio", "Power ratio, chosen vs discarded",
                 "Mean PR of the chosen (left, filled) and the discarded (right, light) profiles "

@@ -6,7 +6,8 @@ lookup, no chunk is decompressed); a file without a usable summary (crashed, sal
 foreign) is identified by reading its metadata message. Files are then grouped per subject:
 session segments chained by segment index in creation order (a segment with index k joins the
 latest chain whose last segment has index k - 1), and validation files. Several distinct
-sessions of one subject: the latest is analyzed, the others are listed as warnings.
+sessions of one subject: the latest is analyzed, the others are listed as warnings (and a
+validation file whose ``source_session`` is one of those is left out, subject_files.py).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ class SubjectFiles:
     subject: str
     session: list[str] = field(default_factory=list)
     validations: list[str] = field(default_factory=list)
+    earlier_sessions: list[str] = field(default_factory=list)  # left out (not the latest)
 
 
 def collect_files(paths: Iterable[Path | str]) -> tuple[list[str], list[tuple[str, str]]]:
@@ -95,6 +97,7 @@ def group_files(infos: Iterable[FileInfo]) -> tuple[dict[str, SubjectFiles], lis
         latest = subject_chains[-1]
         groups[subject].session = [i.path for i in latest]
         for older in subject_chains[:-1]:
+            groups[subject].earlier_sessions += [i.path for i in older]
             warnings.append(f"subject {subject}: {older[0].path} is an earlier session; "
                             f"analyzed the latest, {latest[0].path}")
     return groups, warnings

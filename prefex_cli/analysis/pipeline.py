@@ -74,6 +74,7 @@ def analyze_paths(paths: Iterable[Path | str], out_dir: Path,
         except Exception as exc:  # any unreadable file is one line, never a traceback
             problems.append(file_problem(path, exc))
         tracker.step(f"identified {Path(path).name}")
+    problems.sort(key=lambda problem: problem[0])  # by file name, whatever found them
     groups, warnings = group_files(infos)
     mvnx = dict(mvnx or {})
     warnings += [f"--mvnx {subject}={path}: no session of subject {subject} among the inputs"
@@ -119,8 +120,9 @@ def _write_outputs(subjects: list[SubjectMetrics], out_dir: Path, analyzed: tupl
                    tracker: _Tracker) -> AnalysisResult:
     out_dir.mkdir(parents=True, exist_ok=True)
     group = group_metrics(subjects)
-    figures = render_figures(subjects, group, out_dir / "figures",
-                             lambda label: tracker.step(f"drew {label}"), executor)
+    figures, failed = render_figures(subjects, group, out_dir / "figures",
+                                     lambda label: tracker.step(f"drew {label}"), executor)
+    warnings = [*warnings, *failed]
     tables = write_tables(build_tables(subjects, group), out_dir / "tables")
     run = RunInfo(datetime.now(UTC).isoformat(timespec="seconds"), analyzed, tuple(problems),
                   tuple(warnings))

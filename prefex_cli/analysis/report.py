@@ -92,10 +92,14 @@ def _overview(subjects: Sequence[SubjectMetrics]) -> Block:
 
 
 def _table2(group: GroupMetrics) -> Block:
-    rows = tuple((FEATURE_LABELS[n].lower(), FEATURE_UNITS[n], cell(group.feature_mean[n], 3),
-                  cell(group.feature_std[n], 2)) for n in FEATURE_NAMES)
+    rows = tuple((FEATURE_LABELS[n].lower(), FEATURE_UNITS[n], _fixed(group.feature_mean[n]),
+                  _fixed(group.feature_std[n])) for n in FEATURE_NAMES)
     return Block("table", header=("feature", "unit", f"mean (n = {group.feature_n})", "std"),
                  rows=rows)
+
+
+def _fixed(value: float, decimals: int = 2) -> str:
+    return cell(value) if value != value else f"{value:.{decimals}f}"
 
 
 def _pr_sentence(subjects: Sequence[SubjectMetrics]) -> str:

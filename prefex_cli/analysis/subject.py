@@ -9,16 +9,17 @@ so the telemetry can be released before the next subject is read.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import UsageError
 from ..exo.base import MocapBlock
 from ..log.records import SessionData
-from ..profiles import FEATURE_NAMES, TorqueProfile
+from ..profiles import FEATURE_NAMES, PERTURBATION_GROUPS, TorqueProfile
 from ..protocol import ProtocolSpec
-from .exo_cycles import ProfileCycles, leg_cycles, mean_assisted, profile_cycles
+from .exo_cycles import LegCycles, ProfileCycles, leg_cycles, mean_assisted, profile_cycles
 from .gait import StrikeAgreement, match_strikes
 from .kinematics import (
     SOURCE_EXO,
@@ -32,10 +33,11 @@ from .kinematics import (
     synergies,
 )
 from .preferred import PreferredCurve, preferred_curve
-from .session_meta import learning_summary, profiles_of, protocol_of
+from .session_meta import LearningSummary, learning_summary, profiles_of, protocol_of
 from .timeline import on_session_clock
 from .trials import (
     ComparisonAnswer,
+    TrialWindow,
     ValidationOutcome,
     answers,
     trial_windows,
@@ -91,7 +93,9 @@ class SubjectMetrics:
         groups: dict[str, list[bool]] = {}
         for outcome in self.validation:
             groups.setdefault(outcome.group, []).append(outcome.preferred_chosen is True)
-        return {g: sum(wins) * 2 > len(wins) for g, wins in groups.items()}
+        order = list(PERTURBATION_GROUPS)
+        return {g: sum(groups[g]) * 2 > len(groups[g])
+                for g in sorted(groups, key=lambda g: (order.index(g) if g in order else 99, g))}
 
 
 def analyze_subject(session: SessionData | None, validations: Sequence[SessionData],
@@ -99,6 +103,8 @@ def analyze_subject(session: SessionData | None, validations: Sequence[SessionDa
     """Per-subject metrics (method.md section 6); ``mocap`` (on the session clock) overrides
     the session's own motion-capture stream. Files as read (timeline.py converts their times).
     """
+    if session is None and not validations:
+        raise UsageError("analyze_subject needs a session or a validation file")
     session = on_session_clock(session) if session is not None else None
     validations = [on_session_clock(v) for v in validations]
     primary = session if session is not None else validations[0]
@@ -106,43 +112,67 @@ def analyze_subject(session: SessionData | None, validations: Sequence[SessionDa
     spec = protocol_of(primary, notes)
     profiles = profiles_of(primary, validations)
     learned = learning_summary(session) if session is not None else None
-    empty = SessionData(primary.path, primary.metadata, (), (), primary.telemetry.empty(),
-                        primary.mocap.empty())
-    data = session if session is not None else empty
-    legs = [leg_cycles(data.telemetry, leg) for leg in (0, 1)]
-    power = profile_cycles(legs)
-    if mocap is None and len(data.mocap):
-        mocap, mocap_source = data.mocap, "session file"
-    capture = [mocap_leg(mocap, leg) for leg in (0, 1)] if mocap is not None else []
-    phases, phase_source = _stance_phases(capture, [exo_stance_swing(leg) for leg in legs])
+    data = session if session is not None else replace(
+        primary, events=(), learning=(), telemetry=primary.telemetry.empty(),
+        mocap=primary.mocap.empty())
+    gait = _gait(data, mocap, mocap_source)
     windows = trial_windows(data, float(data.telemetry.time_s[-1]) if len(data.telemetry)
                             else None)
-    comparisons = _comparisons(answers(data), learned, windows, phases, power)
+    comparisons = _comparisons(answers(data), learned, windows, gait.phases, gait.power)
     chosen, discarded = _chosen_discarded(comparisons)
-    ratios = np.array([c.stance_swing_ratio for c in comparisons], dtype=float)
     preferred_id = learned.preferred_id if learned else _validated_id(validations)
-    outcomes = tuple(o for v in validations for o in validation_outcomes(v))
-    if session is None:
-        notes.append("no session file: validation only")
-    if not capture:
-        notes.append("no motion capture: no synergies, stance/swing from the exoskeleton")
+    notes += _notes(session, comparisons, len(data.telemetry) > 0, bool(gait.capture))
     return SubjectMetrics(
         subject=primary.subject, session_file=session.path if session else None,
         validation_files=tuple(v.path for v in validations),
         truncated=any(d.truncated for d in (session, *validations) if d is not None),
         completed=bool(learned and learned.completed), protocol=spec, profiles=profiles,
-        preferred_id=preferred_id,
-        final_features=_features(profiles, preferred_id),
+        preferred_id=preferred_id, final_features=_features(profiles, preferred_id),
         final_weights=learned.final_weights if learned else None,
         p_best_preferred=learned.p_best_preferred if learned else None,
-        comparisons=comparisons, profile_power=power, pr_chosen_mean=chosen,
-        pr_discarded_mean=discarded, stance_swing_source=phase_source if phases else "none",
-        stance_swing_ratio_mean=_nanmean(ratios),
-        preferred=preferred_curve(preferred_id, profiles, power, validations, spec),
-        mean_velocity_deg_s=mean_assisted(legs, "velocity_deg_s"),
-        synergies=synergies(capture, windows), strike_agreement=_agreement(legs, capture),
-        mocap_source=mocap_source if capture else "none", validation=outcomes,
-        notes=tuple(notes))
+        comparisons=comparisons, profile_power=gait.power, pr_chosen_mean=chosen,
+        pr_discarded_mean=discarded, stance_swing_source=gait.phase_source,
+        stance_swing_ratio_mean=_nanmean(np.array([c.stance_swing_ratio
+                                                   for c in comparisons], dtype=float)),
+        preferred=preferred_curve(preferred_id, profiles, gait.power, validations, spec),
+        mean_velocity_deg_s=mean_assisted(gait.legs, "velocity_deg_s"),
+        synergies=synergies(gait.capture, windows),
+        strike_agreement=_agreement(gait.legs, gait.capture),
+        mocap_source=gait.mocap_source, validation=tuple(
+            o for v in validations for o in validation_outcomes(v)), notes=tuple(notes))
+
+
+@dataclass(frozen=True, eq=False)
+class _Gait:
+    legs: list[LegCycles]
+    power: dict[int, ProfileCycles]
+    capture: list[MocapLeg]
+    phases: list[StanceSwing]
+    phase_source: str
+    mocap_source: str
+
+
+def _gait(data: SessionData, mocap: MocapBlock | None, mocap_source: str) -> _Gait:
+    """Exoskeleton and motion-capture cycles, and the stance/swing phases to use."""
+    legs = [leg_cycles(data.telemetry, leg) for leg in (0, 1)]
+    if mocap is None and len(data.mocap):
+        mocap, mocap_source = data.mocap, "session file"
+    capture = [mocap_leg(mocap, leg) for leg in (0, 1)] if mocap is not None else []
+    phases, phase_source = _stance_phases(capture, [exo_stance_swing(leg) for leg in legs])
+    return _Gait(legs, profile_cycles(legs), capture, phases, phase_source,
+                 mocap_source if capture else "none")
+
+
+def _notes(session: SessionData | None, comparisons: Sequence[ComparisonMetrics],
+           telemetry: bool, capture: bool) -> list[str]:
+    if session is None:
+        return ["no session file: validation only"]
+    notes = [] if comparisons else ["no comparison was answered in the session"]
+    if not telemetry:
+        return [*notes, "no telemetry: no gait, torque or power metrics"]
+    if not capture:
+        notes.append("no motion capture: no synergies, stance/swing from the exoskeleton")
+    return notes
 
 
 def _stance_phases(capture: list[MocapLeg], exo: list[StanceSwing]
@@ -155,10 +185,10 @@ def _stance_phases(capture: list[MocapLeg], exo: list[StanceSwing]
     return [], "none"
 
 
-def _comparisons(given: tuple[ComparisonAnswer, ...], learned: object, windows: Sequence,
-                 phases: list[StanceSwing], power: dict[int, ProfileCycles]
-                 ) -> tuple[ComparisonMetrics, ...]:
-    after = getattr(learned, "by_comparison", {}) if learned is not None else {}
+def _comparisons(given: tuple[ComparisonAnswer, ...], learned: LearningSummary | None,
+                 windows: Sequence[TrialWindow], phases: list[StanceSwing],
+                 power: dict[int, ProfileCycles]) -> tuple[ComparisonMetrics, ...]:
+    after = learned.by_comparison if learned is not None else {}
     result = []
     for answer in given:
         mine = [w for w in windows if w.comparison == answer.comparison
@@ -184,7 +214,8 @@ def _chosen_discarded(comparisons: Sequence[ComparisonMetrics]) -> tuple[float, 
     return _nanmean(np.array(chosen)), _nanmean(np.array(discarded))
 
 
-def _agreement(legs: list, capture: list[MocapLeg]) -> tuple[StrikeAgreement, ...]:
+def _agreement(legs: list[LegCycles], capture: list[MocapLeg]
+               ) -> tuple[StrikeAgreement, ...]:
     """Exoskeleton strikes against motion-capture strikes (the reference), per leg, over the
     span both cover."""
     result = []

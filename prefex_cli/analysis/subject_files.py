@@ -35,13 +35,13 @@ def analyze_subject_files(files: SubjectFiles, mvnx_path: str | None) -> Subject
     warnings: list[str] = []
     session = _read(files.session, problems) if files.session else None
     validations = [v for v in (_read([p], problems) for p in files.validations)
-                   if v is not None]
+                   if v is not None and _of_this_session(v, files, warnings)]
     used = [*((session.segments or (session.path,)) if session else ()),
             *(v.path for v in validations)]
     for data in (session, *validations):
         if data is not None and data.truncated:
             warnings.append(f"{data.segments[-1] if data.segments else data.path}: truncated "
-                            "(the writer did not finish it); analyzing what is complete")
+                            "(cut short by a crash or damaged); analyzing what is complete")
     if session is None and not validations:
         return SubjectOutcome(files.subject, None, (), tuple(problems), tuple(warnings))
     mocap, source = None, ""
@@ -61,6 +61,30 @@ def analyze_subject_files(files: SubjectFiles, mvnx_path: str | None) -> Subject
         return SubjectOutcome(files.subject, None, (), tuple(problems), tuple(warnings))
     return SubjectOutcome(files.subject, metrics, tuple(used), tuple(problems),
                           tuple(warnings))
+
+
+def _of_this_session(validation: SessionData, files: SubjectFiles, warnings: list[str]
+                     ) -> bool:
+    """False (with a warning) for a validation of an earlier session of the subject, matched
+    by path, else by file name (folders may have moved since)."""
+    info = validation.metadata.get("validation")
+    source = info.get("source_session") if isinstance(info, dict) else None
+    if not isinstance(source, str) or not files.earlier_sessions:
+        return True
+    for key in (_resolved, lambda path: Path(path).name):
+        current = {key(p) for p in files.session}
+        earlier = {key(p) for p in files.earlier_sessions}
+        if key(source) in current:
+            return True
+        if key(source) in earlier:
+            warnings.append(f"{validation.path}: validates {source}, an earlier session; "
+                            "not used")
+            return False
+    return True
+
+
+def _resolved(path: str) -> str:
+    return str(Path(path).resolve())
 
 
 def file_problem(path: str, exc: BaseException) -> Problem:

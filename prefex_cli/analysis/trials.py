@@ -89,26 +89,18 @@ def trial_windows(session: SessionData, end_s: float | None = None) -> tuple[Tri
 
 
 def answers(session: SessionData) -> tuple[ComparisonAnswer, ...]:
-    """The last word on each comparison, in comparison order."""
-    pairs: dict[int, tuple[int, int]] = {}
-    final: dict[int, str] = {}
-    for event in session.events:
-        comparison = _int(event.data.get("comparison"), 0)
-        if event.kind == "answer":
-            pair = event.data.get("pair")
-            if isinstance(pair, list | tuple) and len(pair) == 2:
-                pairs[comparison] = (int(pair[0]), int(pair[1]))
-        if event.kind in ("answer", "answer_changed"):
-            answer = str(event.data.get("answer"))
-            if answer in ANSWERS:
-                final[comparison] = answer
+    """The last word on each comparison (the reader's ``SessionData.answers``), in order;
+    comparisons without a valid pair or answer are left out."""
     result = []
-    for comparison in sorted(set(pairs) & set(final)):
-        a, b = pairs[comparison]
-        answer = final[comparison]
-        chosen = {"A": a, "B": b}.get(answer)
-        discarded = {"A": b, "B": a}.get(answer)
-        result.append(ComparisonAnswer(comparison, (a, b), answer, chosen, discarded))
+    for record in session.answers():
+        pair, answer = record.get("pair"), record.get("answer")
+        if not (isinstance(pair, list | tuple) and len(pair) == 2 and answer in ANSWERS):
+            continue
+        a, b = int(pair[0]), int(pair[1])
+        chosen = {"A": a, "B": b}.get(str(answer))
+        discarded = {"A": b, "B": a}.get(str(answer))
+        result.append(ComparisonAnswer(int(record["comparison"]), (a, b), str(answer), chosen,
+                                       discarded))
     return tuple(result)
 
 

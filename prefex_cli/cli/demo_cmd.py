@@ -28,8 +28,11 @@ def demo(
     report: bool = typer.Option(True, "--report/--no-report", help="Analyze the sessions into "
                                 "a report (--no-report: only write the session files)."),
 ) -> None:
-    """A simulated study day: subjects with different gaits and preferences walk the session
-    and its validation on the fast clock; then the paper's analysis of them all."""
+    """A simulated study day for several subjects, then the paper's analysis of them all.
+
+    Subjects with different gaits and preferences walk the session and its validation on the
+    fast clock, in parallel; the report is written to OUT/report.
+    """
 
     def go() -> None:
         spec = protocol_option(protocol)

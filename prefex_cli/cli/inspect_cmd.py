@@ -17,8 +17,11 @@ def register(app: typer.Typer) -> None:
 def inspect(
     path: Path = typer.Argument(..., help="A session or validation file (.mcap)."),
 ) -> None:
-    """Show a session file's subject, channels, message counts, duration, answers and
-    preferred profile; works on a file cut short by a crash."""
+    """Show what a session file holds, also after a crash.
+
+    Subject, channels, message counts, duration, the answers and the preferred profile; a file
+    cut short by a crash is read as far as it is complete.
+    """
 
     def go() -> None:
         for line in inspection_lines(inspect_file(path)):

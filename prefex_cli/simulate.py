@@ -47,7 +47,9 @@ class SimulationConfig:
     """One simulated study. ``model_beta`` None: the learner infers beta. ``acquisition``,
     ``comparisons``, ``batch_size``, ``exclude_asked`` None: the protocol's (in ``aprel`` mode
     mutual information with repeats allowed, as APReL). ``weights``: a fixed w* (normalized),
-    else uniform on the sphere. ``jobs``: worker processes (0: one per core)."""
+    else uniform on the sphere. ``jobs``: worker processes (0: one per core); they are
+    spawned, so a script calling :func:`simulate` with jobs > 1 needs the usual
+    ``if __name__ == "__main__":`` guard."""
 
     protocol: ProtocolSpec = field(default_factory=ProtocolSpec)
     participants: int = 200
@@ -93,10 +95,15 @@ class SimulationConfig:
         return self.batch_size if self.batch_size is not None else self.protocol.batch_size
 
     def learner_settings(self, seed: int) -> LearnerSettings:
+        """The learner of one participant: the protocol's learning section when ``mode`` is
+        the protocol's, else that mode's defaults (APReL: mutual information, repeats)."""
         learning = self.protocol.learning
         aprel = self.mode == "aprel"
-        default_acquisition = "mutual_information" if aprel else learning.acquisition
-        default_exclude = False if aprel else learning.exclude_asked
+        if self.mode == learning.mode:
+            default_acquisition, default_exclude = learning.acquisition, learning.exclude_asked
+        else:
+            default_acquisition = "mutual_information" if aprel else "best_profile_information"
+            default_exclude = not aprel
         return LearnerSettings(
             mode=self.mode, acquisition=self.acquisition or default_acquisition,
             beta=self.model_beta, beta_prior=learning.beta_prior,

@@ -14,6 +14,7 @@ from . import (
     protocol_cmd,
     run_cmd,
     session_cmd,
+    simulate_cmd,
 )
 from .common import set_debug
 
@@ -46,7 +47,7 @@ def _root(
 
 
 for module in (demo_cmd, session_cmd, run_cmd, analyze_cmd, inspect_cmd, batch_cmd,
-               protocol_cmd, exo_cmd):
+               protocol_cmd, exo_cmd, simulate_cmd):
     module.register(app)
 
 

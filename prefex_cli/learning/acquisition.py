@@ -31,11 +31,21 @@ from numpy.typing import NDArray
 
 from ..errors import UsageError
 
+#: Size of the (S, pairs) float32 blocks scores are computed in. Blocks this small are served
+#: from the heap and stay in cache; whole (S, P) arrays (3 MB for the paper's batch) are
+#: mapped fresh by the allocator on each query, and their page faults cost more than the
+#: arithmetic on this machine.
+BLOCK_BYTES = 256 * 1024
+
 
 @dataclass(frozen=True)
 class AcquisitionContext:
     """The S equally weighted samples w (S, 6) and beta (S,), the scaled features (N, 6), the
-    candidate pairs (P, 2) of profile indices, and the rng of the functions that draw."""
+    candidate pairs (P, 2) of profile indices, and the rng of the functions that draw.
+
+    Per-pair quantities are computed for a ``block`` (a slice of the pairs) in float32: scores
+    only rank pairs, and float32 (relative error 1e-7) halves the memory traffic.
+    """
 
     w: NDArray[np.float64]
     beta: NDArray[np.float64]
@@ -49,29 +59,48 @@ class AcquisitionContext:
         return np.asarray(self.w @ self.features.T)
 
     @cached_property
-    def reward_difference(self) -> NDArray[np.float32]:
-        """r_mi - r_mj per sample and pair (S, P), as w_m . (phi_i - phi_j), in float32.
-
-        Scores only rank pairs, and float32 (relative error 1e-7) halves the memory traffic of
-        these S x P arrays, the cost of query selection.
-        """
-        differences = self.features[self.pairs[:, 0]] - self.features[self.pairs[:, 1]]
-        return np.asarray(self.w.astype(np.float32) @ differences.T.astype(np.float32))
+    def best_index(self) -> NDArray[np.int64]:
+        """argmax_i r_mi per sample (S,)."""
+        return np.asarray(np.argmax(self.rewards, axis=1))
 
     @cached_property
-    def probability_a(self) -> NDArray[np.float32]:
+    def best_groups(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """(one-hot (B, S) of the samples' best profile, over the B profiles that are best
+        for some sample; the sample count of each (B,))."""
+        groups, members = np.unique(self.best_index, return_inverse=True)
+        indicator = np.zeros((len(groups), self.w.shape[0]), dtype=np.float32)
+        indicator[members, np.arange(self.w.shape[0])] = 1.0
+        return indicator, indicator.sum(axis=1)
+
+    @cached_property
+    def _pair_differences(self) -> NDArray[np.float32]:
+        """phi_i - phi_j per pair, transposed (6, P)."""
+        differences = self.features[self.pairs[:, 0]] - self.features[self.pairs[:, 1]]
+        return np.ascontiguousarray(differences.T, dtype=np.float32)
+
+    @cached_property
+    def _w32(self) -> NDArray[np.float32]:
+        return self.w.astype(np.float32)
+
+    def blocks(self) -> list[slice]:
+        """Consecutive slices of the pairs, each about BLOCK_BYTES of (S, pairs) float32."""
+        size = max(16, BLOCK_BYTES // (4 * self.w.shape[0]))
+        return [slice(start, start + size) for start in range(0, self.pairs.shape[0], size)]
+
+    def reward_difference(self, block: slice = slice(None)) -> NDArray[np.float32]:
+        """r_mi - r_mj = w_m . (phi_i - phi_j) per sample and pair of ``block`` (S, b)."""
+        return np.asarray(self._w32 @ self._pair_differences[:, block])
+
+    def probability_a(self, block: slice = slice(None)) -> NDArray[np.float32]:
         """p_m = P(A | w_m, beta_m) = sigmoid(z) = (1 + tanh(z / 2)) / 2 per sample and pair
-        (S, P), z = beta_m (r_mi - r_mj); tanh is several times faster than scipy's expit."""
-        probability = self.reward_difference * (0.5 * self.beta).astype(np.float32)[:, None]
+        of ``block`` (S, b), z = beta_m (r_mi - r_mj); tanh is several times faster than
+        scipy's expit here."""
+        probability = self.reward_difference(block)
+        probability *= (0.5 * self.beta).astype(np.float32)[:, None]
         np.tanh(probability, out=probability)
         probability *= 0.5
         probability += 0.5
         return probability
-
-    @cached_property
-    def best_index(self) -> NDArray[np.int64]:
-        """argmax_i r_mi per sample (S,)."""
-        return np.asarray(np.argmax(self.rewards, axis=1))
 
 
 AcquisitionFunction = Callable[[AcquisitionContext], NDArray[np.float64]]
@@ -85,33 +114,49 @@ def binary_entropy_bits(p: NDArray[np.floating]) -> NDArray[np.floating]:
     return np.asarray(-(p * np.log2(p) + q * np.log2(q)))
 
 
+def _by_block(context: AcquisitionContext,
+              score: Callable[[slice], NDArray[np.floating]]) -> NDArray[np.float64]:
+    """``score(block)`` for every block of pairs, concatenated (P,), in float64."""
+    parts = [score(block) for block in context.blocks()]
+    return np.concatenate(parts).astype(np.float64) if parts else np.zeros(0)
+
+
 def best_profile_information(context: AcquisitionContext) -> NDArray[np.float64]:
-    probability = context.probability_a
-    groups, members = np.unique(context.best_index, return_inverse=True)
-    indicator = np.zeros((len(groups), probability.shape[0]), dtype=probability.dtype)
-    indicator[members, np.arange(probability.shape[0])] = 1.0
-    counts = indicator.sum(axis=1)
-    group_mean = (indicator @ probability) / counts[:, None]
+    indicator, counts = context.best_groups
     share = counts / counts.sum()
-    marginal = probability.mean(axis=0)
-    return np.asarray(binary_entropy_bits(marginal) - share @ binary_entropy_bits(group_mean))
+
+    def score(block: slice) -> NDArray[np.floating]:
+        probability = context.probability_a(block)
+        group_mean = (indicator @ probability) / counts[:, None]
+        return np.asarray(binary_entropy_bits(probability.mean(axis=0))
+                          - share @ binary_entropy_bits(group_mean))
+
+    return _by_block(context, score)
 
 
 def mutual_information(context: AcquisitionContext) -> NDArray[np.float64]:
-    probability = context.probability_a
-    marginal = probability.mean(axis=0)
-    return np.asarray(binary_entropy_bits(marginal)
-                      - binary_entropy_bits(probability).mean(axis=0))
+    def score(block: slice) -> NDArray[np.floating]:
+        probability = context.probability_a(block)
+        return np.asarray(binary_entropy_bits(probability.mean(axis=0))
+                          - binary_entropy_bits(probability).mean(axis=0))
+
+    return _by_block(context, score)
 
 
 def volume_removal(context: AcquisitionContext) -> NDArray[np.float64]:
-    marginal = context.probability_a.mean(axis=0)
-    return np.asarray(np.minimum(marginal, 1.0 - marginal))
+    def score(block: slice) -> NDArray[np.floating]:
+        marginal = context.probability_a(block).mean(axis=0)
+        return np.asarray(np.minimum(marginal, 1.0 - marginal))
+
+    return _by_block(context, score)
 
 
 def disagreement(context: AcquisitionContext) -> NDArray[np.float64]:
-    above = np.mean(context.reward_difference > 0.0, axis=0)
-    return np.asarray(2.0 * above * (1.0 - above))
+    def score(block: slice) -> NDArray[np.floating]:
+        above = np.mean(context.reward_difference(block) > 0.0, axis=0)
+        return np.asarray(2.0 * above * (1.0 - above))
+
+    return _by_block(context, score)
 
 
 def thompson(context: AcquisitionContext) -> NDArray[np.float64]:

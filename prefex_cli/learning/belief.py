@@ -10,7 +10,9 @@ w' = (w + s eps) / |w + s eps| jointly with log beta' = log beta + s eta (beta i
 log-uniform prior is flat in log beta, moves outside its bounds are rejected). The step s
 follows the posterior's width (s is scaled by the ratio of sqrt(1 - |mean w|^2) to its value
 at the previous rejuvenation) and after each sweep is multiplied by
-exp(2 (acceptance - 0.325)), which holds the acceptance rate in 25-40 %.
+exp(2 (acceptance - 0.325)) (capped at 2), which holds the acceptance rate in 25-40 %
+(above only when the posterior is so broad that even capped steps, near-independent draws on
+the sphere, are accepted more often; e.g. beta 1).
 
 Every random draw comes from a stream keyed by the number of answers (see streams.py), so the
 particles are a deterministic function of the seed and the answers.
@@ -31,8 +33,9 @@ from .sampling import (
 )
 from .streams import Purpose, RandomStreams
 
+BLOCK_BYTES = 256 * 1024
 TARGET_ACCEPTANCE = 0.325
-INITIAL_STEP = 0.5
+INITIAL_STEP = 1.5
 MAX_STEP = 2.0
 
 
@@ -61,6 +64,7 @@ class ParticleBelief:
         self.equal = np.zeros(0, dtype=bool)
         self.step = INITIAL_STEP
         self._spread: float | None = None
+        self._proposal = np.empty((0, dimension))  # reused buffer of the MH proposals
         self.acceptance: float | None = None
         self.resample_count = 0
         self.ess = float(sample_count)
@@ -102,13 +106,20 @@ class ParticleBelief:
         """sum_k log P(D_k | w_m, beta_m) (M,), for the MH moves.
 
         Evaluated in float32 (relative error 1e-7, far below what changes an MH decision) and
-        summed in float64: the (M, K) log-sigmoid is most of a sweep's cost, and float32 makes
-        it four times faster. Current and proposed states both use this function.
+        summed in float64, in blocks of particles of about BLOCK_BYTES: the (M, K) log-sigmoid
+        is most of a sweep's cost, float32 makes it four times faster, and small blocks avoid
+        the page faults of fresh large arrays. Current and proposed states both use this.
         """
         differences = self.signed_differences.T.astype(np.float32)
-        signed_z = (w.astype(np.float32) @ differences) * beta.astype(np.float32)[:, None]
-        terms = signed_log_likelihood(signed_z, self.equal[None, :], self.equal_delta)
-        return np.asarray(terms.sum(axis=1, dtype=np.float64))
+        total = np.empty(w.shape[0])
+        rows = max(256, BLOCK_BYTES // (4 * max(1, differences.shape[1])))
+        for start in range(0, w.shape[0], rows):
+            block = slice(start, start + rows)
+            signed_z = w[block].astype(np.float32) @ differences
+            signed_z *= beta[block].astype(np.float32)[:, None]
+            terms = signed_log_likelihood(signed_z, self.equal[None, :], self.equal_delta)
+            total[block] = terms.sum(axis=1, dtype=np.float64)
+        return total
 
     def _resample_move(self, rng: np.random.Generator) -> None:
         index = systematic_resample(self.weights(), self.sample_count, rng)
@@ -127,7 +138,9 @@ class ParticleBelief:
 
     def _sweep(self, rng: np.random.Generator) -> float:
         """One MH move of every particle; returns its acceptance rate and adapts the step."""
-        proposed_w = sphere_proposal(self.w, self.step, rng)
+        if self._proposal.shape != self.w.shape:
+            self._proposal = np.empty_like(self.w)
+        proposed_w = sphere_proposal(self.w, self.step, rng, out=self._proposal)
         proposed_beta = self.beta
         inside = np.ones(self.sample_count, dtype=bool)
         if self.beta_inferred:
@@ -138,7 +151,7 @@ class ParticleBelief:
         proposed_ll = self._full_log_likelihood(proposed_w, proposed_beta)
         log_u = np.log(rng.random(self.sample_count))
         accept = inside & (log_u < proposed_ll - self.log_likelihood)
-        self.w = np.where(accept[:, None], proposed_w, self.w)
+        np.copyto(self.w, proposed_w, where=accept[:, None])
         self.beta = np.where(accept, proposed_beta, self.beta)
         self.log_likelihood = np.where(accept, proposed_ll, self.log_likelihood)
         rate = float(np.mean(accept))

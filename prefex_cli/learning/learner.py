@@ -27,7 +27,7 @@ from ..profiles import FEATURE_NAMES
 from .acquisition import AcquisitionContext, get_acquisition
 from .aprel import AprelBelief
 from .belief import ParticleBelief
-from .likelihood import answer_code
+from .likelihood import answer_code, require_equal_delta
 from .pairs import candidate_pairs
 from .result import LearningResult
 from .settings import LearnerSettings
@@ -136,6 +136,8 @@ class Learner:
         if i == j:
             raise UsageError(f"a comparison needs two different profiles, got {i} twice")
         code = answer_code(answer)
+        if code == 0:
+            require_equal_delta(self.settings.equal_delta)
         started = time.perf_counter()
         self.belief.record(self.features[i] - self.features[j], code)
         self._history.append((int(i), int(j), Answer(answer)))

@@ -92,12 +92,17 @@ def signed_log_likelihood(signed_z: NDArray[np.floating], equal: NDArray[np.bool
     strict = log_sigmoid(signed_z)
     if not np.any(equal):
         return strict
-    if not delta > 0:
-        raise UsageError("an 'equal' answer needs learning.equal_delta above 0 (with 0, the "
-                         "model gives it probability 0)")
+    require_equal_delta(delta)
     tie = np.log(np.expm1(2.0 * delta)) + log_sigmoid(signed_z - delta) \
         + log_sigmoid(-signed_z - delta)
     return np.asarray(np.where(equal, tie, strict))
+
+
+def require_equal_delta(delta: float) -> None:
+    """UsageError unless delta > 0, the condition for "about equal" to have probability > 0."""
+    if not delta > 0:
+        raise UsageError("an 'equal' answer needs learning.equal_delta above 0 (with 0, the "
+                         "model gives it probability 0)")
 
 
 def answer_sign(code: int) -> float:

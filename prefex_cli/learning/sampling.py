@@ -15,15 +15,19 @@ def uniform_sphere(rng: np.random.Generator, count: int, dimension: int) -> NDAr
     return draws / np.linalg.norm(draws, axis=1, keepdims=True)
 
 
-def sphere_proposal(w: NDArray[np.float64], step: float,
-                    rng: np.random.Generator) -> NDArray[np.float64]:
+def sphere_proposal(w: NDArray[np.float64], step: float, rng: np.random.Generator,
+                    out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """w' = (w + step eps) / |w + step eps|, eps ~ N(0, I), for each row of w (M, d).
 
     The density of w' given w depends on w . w' only, so the proposal is symmetric and the
-    Metropolis-Hastings ratio is the posterior ratio.
+    Metropolis-Hastings ratio is the posterior ratio. ``out``: a float64 (M, d) buffer to
+    write into (saves the page faults of a fresh array per sweep).
     """
-    moved = w + step * rng.standard_normal(w.shape)
-    return np.asarray(moved / np.sqrt(np.einsum("ij,ij->i", moved, moved))[:, None])
+    moved = rng.standard_normal(w.shape) if out is None else rng.standard_normal(out=out)
+    moved *= step
+    moved += w
+    moved /= np.sqrt(np.einsum("ij,ij->i", moved, moved))[:, None]
+    return moved
 
 
 def systematic_resample(weights: NDArray[np.float64], count: int,

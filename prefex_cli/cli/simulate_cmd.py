@@ -1,0 +1,98 @@
+"""``prefex simulate``: many simulated participants, per-comparison learning metrics."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import orjson
+import typer
+from rich.markup import escape
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from ..errors import UsageError
+from ..profiles import FEATURE_NAMES
+from ..simulate import SimulationConfig, SimulationReport, simulate
+from .common import console, err_console, parse_floats, protocol_option, run
+
+
+def register(app: typer.Typer) -> None:
+    app.command("simulate")(simulate_command)
+
+
+def simulate_command(
+    protocol: Path | None = typer.Option(None, "--protocol", "-p", help="Protocol file "
+                                         "(default: the paper's, protocols/ramella2024.yaml)."),
+    participants: int = typer.Option(200, "--participants", "-n", min=1,
+                                     help="Simulated participants."),
+    seed: int = typer.Option(0, "--seed", "-s", min=0, help="Seed of the whole study: "
+                             "batches, hidden weights, answers and learners."),
+    beta: float = typer.Option(5.0, "--beta", help="The participants' true rationality."),
+    model_beta: float | None = typer.Option(None, "--model-beta", help="The learner's fixed "
+                                            "beta (default: the true --beta)."),
+    infer_beta: bool = typer.Option(False, "--infer-beta", help="The learner infers beta "
+                                    "(log-uniform prior over the protocol's beta_prior)."),
+    acquisition: str | None = typer.Option(None, "--acquisition", "-a", help="How pairs are "
+                                           "chosen (default: the protocol's; in aprel mode "
+                                           "mutual_information)."),
+    comparisons: int | None = typer.Option(None, "--comparisons", "-k", min=1,
+                                           help="Comparisons per participant (default: the "
+                                           "protocol's)."),
+    mode: str | None = typer.Option(None, "--mode", help="prefex or aprel (APReL's exact "
+                                    "settings); default: the protocol's."),
+    weights: str | None = typer.Option(None, "--weights", help="Fix every participant's "
+                                       "hidden weights: six comma-separated numbers, in the "
+                                       "order " + ", ".join(FEATURE_NAMES) + "."),
+    jobs: int = typer.Option(1, "--jobs", "-j", min=0, help="Worker processes (0: one per "
+                             "core)."),
+    json_out: Path | None = typer.Option(None, "--json", help="Write the metrics here as "
+                                         "JSON."),
+) -> None:
+    """Simulate learning sessions: softmax participants with hidden weights answer the
+    learner's queries; prints alignment, top-1, regret and timing after each comparison."""
+
+    def go() -> None:
+        if infer_beta and model_beta is not None:
+            raise UsageError("--model-beta and --infer-beta exclude each other; give one")
+        spec = protocol_option(protocol)
+        config = SimulationConfig(
+            protocol=spec, participants=participants, seed=seed, beta=beta,
+            model_beta=None if infer_beta else (beta if model_beta is None else model_beta),
+            acquisition=acquisition, comparisons=comparisons,
+            mode=spec.learning.mode if mode is None else mode,
+            weights=None if weights is None else parse_floats(weights, len(FEATURE_NAMES),
+                                                              "--weights"),
+            jobs=jobs)
+        report = _run_with_progress(config)
+        console.print(_table(report))
+        if json_out is not None:
+            json_out.write_bytes(orjson.dumps(report.to_json(), option=orjson.OPT_INDENT_2)
+                                 + b"\n")
+            console.print(f"Wrote {json_out}", markup=False)
+
+    run(go)
+
+
+def _run_with_progress(config: SimulationConfig) -> SimulationReport:
+    columns = (TextColumn("simulating"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("participants"), TimeElapsedColumn())
+    with Progress(*columns, console=err_console, transient=True) as progress:
+        task = progress.add_task("simulate", total=config.participants)
+        return simulate(config, lambda done, total: progress.update(task, completed=done))
+
+
+def _table(report: SimulationReport) -> Table:
+    settings = report.config.to_dict()
+    title = (f"{settings['participants']} participants, beta {settings['beta']:g}, model beta "
+             f"{settings['model_beta']}, {settings['mode']} mode, {settings['acquisition']}, "
+             f"batch of {settings['batch_size']}, seed {settings['seed']}")
+    table = Table("k", "align. median", "align. mean", "top-1", "regret", "repeats",
+                  "update ms", "query ms", title=title, caption=escape("after comparison k: median "
+                  "and mean cos(E[w], w*), share of learners on the true best profile, mean "
+                  "normalized regret, share of repeated pairs, median learner time"))
+    for metrics in report.per_comparison:
+        table.add_row(str(metrics.comparison), f"{metrics.alignment_median:.3f}",
+                      f"{metrics.alignment_mean:.3f}", f"{metrics.top1_rate:.3f}",
+                      f"{metrics.regret_mean:.3f}", f"{metrics.repeat_rate:.3f}",
+                      f"{metrics.update_ms_median:.1f}", f"{metrics.query_ms_median:.1f}")
+    return table

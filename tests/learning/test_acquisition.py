@@ -1,0 +1,134 @@
+"""Acquisition values against brute-force computations on small cases; the registry."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from prefex_cli.errors import UsageError
+from prefex_cli.learning.acquisition import (
+    ACQUISITION_NAMES,
+    AcquisitionContext,
+    best_profile_information,
+    disagreement,
+    get_acquisition,
+    mutual_information,
+    thompson,
+    volume_removal,
+)
+from prefex_cli.learning.pairs import all_pairs
+from prefex_cli.learning.sampling import uniform_sphere
+
+TOLERANCE = 2e-5  # scores are computed in float32
+
+
+def _case(seed: int, samples: int = 7, profiles: int = 5, beta_spread: bool = True
+          ) -> AcquisitionContext:
+    rng = np.random.default_rng(seed)
+    w = uniform_sphere(rng, samples, 6)
+    beta = rng.uniform(0.5, 8.0, samples) if beta_spread else np.full(samples, 5.0)
+    features = rng.random((profiles, 6))
+    return AcquisitionContext(w, beta, features, all_pairs(profiles), rng)
+
+
+def _answer_probabilities(context: AcquisitionContext, pair: tuple[int, int]) -> list[list[float]]:
+    """[[P(A | m), P(B | m)] for each sample m], with plain floats."""
+    i, j = pair
+    rows = []
+    for w, beta in zip(context.w, context.beta, strict=True):
+        z = beta * float(w @ (context.features[i] - context.features[j]))
+        rows.append([1 / (1 + math.exp(-z)), 1 / (1 + math.exp(z))])
+    return rows
+
+
+def _entropy_bits(distribution: list[float]) -> float:
+    return -sum(p * math.log2(p) for p in distribution if p > 0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_mutual_information_is_aprels_formula(seed: int) -> None:
+    context = _case(seed)
+    got = mutual_information(context)
+    for index, pair in enumerate(map(tuple, context.pairs)):
+        p = _answer_probabilities(context, pair)
+        count = len(p)
+        expected = sum(p[m][r] * math.log2(count * p[m][r] / sum(q[r] for q in p))
+                       for m in range(count) for r in range(2)) / count
+        assert got[index] == pytest.approx(expected, abs=TOLERANCE)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_best_profile_information_is_the_expected_drop_of_best_entropy(seed: int) -> None:
+    context = _case(seed, samples=9)
+    got = best_profile_information(context)
+    best = [int(np.argmax(context.features @ w)) for w in context.w]
+    prior = [best.count(b) / len(best) for b in set(best)]
+    for index, pair in enumerate(map(tuple, context.pairs)):
+        p = _answer_probabilities(context, pair)
+        expected = _entropy_bits(prior)
+        for r in range(2):
+            p_answer = sum(row[r] for row in p) / len(p)
+            posterior = [sum(row[r] for row, b in zip(p, best, strict=True) if b == k)
+                         / len(p) / p_answer for k in set(best)]
+            expected -= p_answer * _entropy_bits(posterior)
+        assert got[index] == pytest.approx(expected, abs=TOLERANCE)
+
+
+def test_best_profile_information_never_exceeds_mutual_information() -> None:
+    context = _case(3, samples=50, profiles=8)
+    assert np.all(best_profile_information(context) <= mutual_information(context) + TOLERANCE)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_volume_removal_maximizes_the_smaller_removed_volume(seed: int) -> None:
+    context = _case(seed)
+    got = volume_removal(context)
+    for index, pair in enumerate(map(tuple, context.pairs)):
+        p = _answer_probabilities(context, pair)
+        expected = min(1 - sum(row[r] for row in p) / len(p) for r in range(2))
+        assert got[index] == pytest.approx(expected, abs=TOLERANCE)
+    # the right sign: the pair with a 50/50 expected answer scores highest
+    marginal = context.probability_a().mean(axis=0)
+    assert int(np.argmax(got)) == int(np.argmin(np.abs(marginal - 0.5)))
+
+
+def test_disagreement_is_the_chance_two_samples_order_the_pair_differently() -> None:
+    context = _case(4, samples=6)
+    got = disagreement(context)
+    for index, (i, j) in enumerate(map(tuple, context.pairs)):
+        above = [float(w @ context.features[i]) > float(w @ context.features[j])
+                 for w in context.w]
+        pairs = list(itertools.product(above, repeat=2))
+        expected = sum(a != b for a, b in pairs) / len(pairs)
+        assert got[index] == pytest.approx(expected, abs=1e-12)
+
+
+def test_thompson_pairs_the_best_profiles_of_two_draws() -> None:
+    case = _case(5, samples=30, profiles=10)
+    context = AcquisitionContext(case.w, case.beta, case.features, case.pairs,
+                                 np.random.default_rng(99))
+    first, second = np.random.default_rng(99).integers(0, 30, size=2)
+    scores = thompson(context)
+    i, j = context.pairs[int(np.argmax(scores))]
+    best_first = int(np.argmax(context.rewards[first]))
+    best_second = int(np.argmax(context.rewards[second]))
+    if best_first != best_second:
+        assert {int(i), int(j)} == {best_first, best_second}
+    else:
+        assert best_first in (int(i), int(j))
+
+
+def test_registry_names_and_unknown_name() -> None:
+    assert ACQUISITION_NAMES == ("best_profile_information", "mutual_information",
+                                 "volume_removal", "thompson", "disagreement", "random")
+    for name in ACQUISITION_NAMES:
+        scores = get_acquisition(name)(_case(6))
+        assert scores.shape == (10,) and np.all(np.isfinite(scores))
+    with pytest.raises(UsageError) as error:
+        get_acquisition("entropy")
+    assert str(error.value) == (
+        "unknown acquisition 'entropy'; valid: best_profile_information, mutual_information, "
+        "volume_removal, thompson, disagreement, random")

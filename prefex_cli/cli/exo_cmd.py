@@ -32,8 +32,7 @@ def serve(
 ) -> None:
     """Serve the simulated exoskeleton over the wire protocol, in real time, until Ctrl-C.
 
-    Prints `listening on tcp://HOST:PORT` on stdout, then one line per connection, refusal
-    and fault on stderr.
+    Prints `listening on tcp://HOST:PORT`, then logs connections and faults to stderr.
     """
 
     def go() -> None:
@@ -67,8 +66,10 @@ def keygen(
     out: Path = typer.Option(..., "--out", "-o", help="The key file to create (refuses to "
                              "overwrite)."),
 ) -> None:
-    """Make a pre-shared key: 32 random bytes as hex, file mode 0600. Give the same file to
-    the device (`prefex exo serve --key-file`) and the host (`prefex session --key-file`)."""
+    """Make a pre-shared key: 32 random bytes as hex, file mode 0600.
+
+    Give the same file to the device (exo serve) and the host (session --key-file).
+    """
 
     def go() -> None:
         from ..exo.auth import write_key_file

@@ -220,6 +220,10 @@ class DeviceServer:
         except (ProtocolViolation, AuthenticationError, LinkLost) as exc:
             self._log(f"refused {peer}: {exc}; connection dropped")
             return
+        except Exception as exc:  # never let a bug take the server down
+            self._log(f"refused {peer}: internal error {exc!r}; connection dropped")
+            sock.close()
+            return
         finally:
             self._handshakes.release()
         with self._lock:
@@ -255,6 +259,11 @@ class DeviceServer:
                           f"rejected a frame from {session.peer} ({code.name}: {exc}); "
                           "connection dropped")
                 return
+            except Exception as exc:  # a bug must stop the motor, never the server
+                session.refuse(ErrorCode.BAD_PAYLOAD, "internal error")
+                self._end(session, StateReason.DEVICE_FAULT, f"internal error handling a "
+                          f"frame from {session.peer}: {exc!r}; connection dropped")
+                return
         self._end(session, StateReason.LINK_CLOSED, f"session with {session.peer} ended")
 
     def _handle(self, session: _Session, frame: Frame, message: Message) -> None:
@@ -269,8 +278,12 @@ class DeviceServer:
     def _end(self, session: _Session, reason: StateReason, detail: str) -> None:
         session.finish()
         with self._lock:
+            replaced = self._session is not session and self._session is not None
             if self._session is session:
                 self._session = None
+        if replaced:  # a newer host holds the device now: its state is not ours to change
+            self._log(f"{detail} (a newer host holds the device)")
+            return
         armed = self.device.fault(reason, detail)
         self._log(f"{detail}" + ("; torque ramped to zero, safe state" if armed else ""))
 
@@ -282,19 +295,28 @@ class DeviceServer:
         while not self._stop.is_set():
             next_s = max(next_s + period_s, self.clock.now_s() - period_s)
             self.clock.sleep_until(next_s)
-            samples = self.device.telemetry()
-            with self._lock:
-                session = self._session
-            if session is not None and self.device.heartbeat_stale() and self.device.fault(
-                    StateReason.HEARTBEAT_TIMEOUT, f"no heartbeat from {session.peer}"):
-                self._log(f"fault: no heartbeat from {session.peer} for "
-                          f"{self.config.heartbeat_timeout_s * 1000:.0f} ms; torque ramped to "
-                          "zero, safe state")
-                session.send(self.device.state_report())
-            if session is None or not len(samples):
-                continue
-            for start in range(0, len(samples), MAX_BATCH_SAMPLES):
-                session.send(Telemetry(samples[start:start + MAX_BATCH_SAMPLES]))
+            try:
+                self._tick()
+            except Exception as exc:  # the watchdog must outlive any bug: fault and go on
+                if self.device.fault(StateReason.DEVICE_FAULT, repr(exc)):
+                    self._log(f"fault: internal error in the device tick ({exc!r}); torque "
+                              "ramped to zero, safe state")
+
+    def _tick(self) -> None:
+        """One telemetry period: simulate to now, watchdog, send the batch."""
+        samples = self.device.telemetry()
+        with self._lock:
+            session = self._session
+        if session is not None and self.device.heartbeat_stale() and self.device.fault(
+                StateReason.HEARTBEAT_TIMEOUT, f"no heartbeat from {session.peer}"):
+            self._log(f"fault: no heartbeat from {session.peer} for "
+                      f"{self.config.heartbeat_timeout_s * 1000:.0f} ms; torque ramped to "
+                      "zero, safe state")
+            session.send(self.device.state_report())
+        if session is None or not len(samples):
+            return
+        for start in range(0, len(samples), MAX_BATCH_SAMPLES):
+            session.send(Telemetry(samples[start:start + MAX_BATCH_SAMPLES]))
 
 
 def serve_until_interrupted(server: DeviceServer) -> None:

@@ -75,6 +75,12 @@ def honest_host_connects(server: DeviceServer) -> None:
         assert exo.link_state() is LinkState.OK
     finally:
         exo.close()
+    wait_for(lambda: not server.connected, 2.0)  # the device has seen the close
+
+
+def raw_host(server: DeviceServer) -> RawHost:
+    wait_for(lambda: not server.connected, 2.0)
+    return RawHost(server.port)
 
 
 def flip_payload_bit(host: RawHost) -> bytes:
@@ -129,7 +135,7 @@ ATTACKS: dict[str, tuple[Callable[[RawHost], bytes], ErrorCode]] = {
 def test_attacks_in_a_session_are_refused_and_stop_the_motor(server: DeviceServer,
                                                              attack: str) -> None:
     make, code = ATTACKS[attack]
-    host = RawHost(server.port)
+    host = raw_host(server)
     host.arm()
     wait_for(lambda: torque_flowing(server), 3.0)
     host.stop_heartbeats()  # nothing else may use up sequence numbers now
@@ -148,7 +154,7 @@ def test_attacks_in_a_session_are_refused_and_stop_the_motor(server: DeviceServe
 
 
 def test_unexpected_message_type_is_refused(server: DeviceServer) -> None:
-    host = RawHost(server.port)
+    host = raw_host(server)
     host.send_bytes(host.encode(Hello(b"\0" * 32, "again")))
     assert [e.code for e in host.errors_until_closed()] == [ErrorCode.UNEXPECTED_MESSAGE]
     host.close()
@@ -156,7 +162,7 @@ def test_unexpected_message_type_is_refused(server: DeviceServer) -> None:
 
 
 def test_truncated_frame_then_close(server: DeviceServer) -> None:
-    host = RawHost(server.port)
+    host = raw_host(server)
     host.arm()
     wait_for(lambda: torque_flowing(server), 3.0)
     host.stop_heartbeats()
@@ -262,7 +268,7 @@ def test_a_silent_connection_times_out(server: DeviceServer) -> None:
 
 
 def test_invalid_profiles_leave_the_motor_unchanged(server: DeviceServer) -> None:
-    host = RawHost(server.port)
+    host = raw_host(server)
     host.arm()
     wait_for(lambda: torque_flowing(server), 3.0)
     for features in ((float("nan"), 12, 15, 7, 58, 15), (7, 12, 15, 13.0, 58, 15),

@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
+# prefex's matrices are small: a second BLAS thread only spins and slows the learner 2-5x on a
+# 2-core machine. Set before numpy loads; an explicit setting in the environment wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import typer
 
 from .. import __version__

@@ -48,8 +48,11 @@ def simulate_command(
     json_out: Path | None = typer.Option(None, "--json", help="Write the metrics here as "
                                          "JSON."),
 ) -> None:
-    """Simulate learning sessions: softmax participants with hidden weights answer the
-    learner's queries; prints alignment, top-1, regret and timing after each comparison."""
+    """Simulate many learners and participants: alignment, top-1, regret, timing.
+
+    Softmax participants with hidden weights answer the learner's queries; the table and the
+    JSON give the figures after each comparison.
+    """
 
     def go() -> None:
         if infer_beta and model_beta is not None:

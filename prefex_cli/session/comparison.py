@@ -8,9 +8,11 @@ simulated participant (who gets the two trials they walked) or from the experime
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from dataclasses import dataclass
 
 from ..answers import Answer, Participant, Trial
+from ..exo.base import TelemetryBlock
 from ..profiles import TorqueProfile
 from ..protocol import TimingSpec
 from .events import AnswerShown, Key, Phase, PhaseInfo
@@ -44,28 +46,28 @@ class ComparisonRunner:
         def info(phase: Phase, label: str) -> PhaseInfo:
             return PhaseInfo(phase, title, number, total, label, 0.0, 0.0, attempt)
 
-        if not (driver.command(lambda: driver.exo.set_assistance(False))
-                and driver.command(lambda: driver.exo.set_profile(profile_a))):
+        if not driver.command(lambda: driver.exo.set_assistance(False)):
             self._repeat(number, Outcome.LINK_LOST)
             return None
-        a = driver.run(info(Phase.TRIAL_A, f"A: {_name(profile_a)}"), timing.trial_s, True,
-                       profile_a.id)
-        if a.outcome is not Outcome.COMPLETED:
-            self._repeat(number, a.outcome)
-            return None
-        gap = driver.run(info(Phase.GAP, "off"), timing.gap_s, False, None)
-        if gap.outcome is not Outcome.COMPLETED:
-            self._repeat(number, gap.outcome)
-            return None
-        if not driver.command(lambda: driver.exo.set_profile(profile_b)):
-            self._repeat(number, Outcome.LINK_LOST)
-            return None
-        b = driver.run(info(Phase.TRIAL_B, f"B: {_name(profile_b)}"), timing.trial_s, True,
-                       profile_b.id)
-        if b.outcome is not Outcome.COMPLETED:
-            self._repeat(number, b.outcome)
-            return None
-        trial_a, trial_b = Trial(profile_a, a.telemetry), Trial(profile_b, b.telemetry)
+        walked: list[TelemetryBlock] = []
+        # The profile is set while assistance is off (before A, during the gap before B), so
+        # the device's crossfade never shows in a trial.
+        plan = ((Phase.TRIAL_A, profile_a, timing.trial_s), (Phase.GAP, None, timing.gap_s),
+                (Phase.TRIAL_B, profile_b, timing.trial_s))
+        for phase, profile, duration_s in plan:
+            if profile is not None:
+                if not driver.command(partial(driver.exo.set_profile, profile)):
+                    self._repeat(number, Outcome.LINK_LOST)
+                    return None
+            label = "off" if profile is None else f"{phase.value[-1].upper()}: {_name(profile)}"
+            result = driver.run(info(phase, label), duration_s, profile is not None,
+                                None if profile is None else profile.id)
+            if result.outcome is not Outcome.COMPLETED:
+                self._repeat(number, result.outcome)
+                return None
+            walked.append(result.telemetry)
+        a, b = walked[0], walked[2]
+        trial_a, trial_b = Trial(profile_a, a), Trial(profile_b, b)
         answer = self._answer(info(Phase.ANSWER, "off: answer A, B or ="), number,
                               (profile_a.id, profile_b.id), trial_a, trial_b, attempt)
         if answer is None:

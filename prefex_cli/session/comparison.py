@@ -8,8 +8,8 @@ simulated participant (who gets the two trials they walked) or from the experime
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import partial
 from dataclasses import dataclass
+from functools import partial
 
 from ..answers import Answer, Participant, Trial
 from ..exo.base import TelemetryBlock
@@ -55,10 +55,10 @@ class ComparisonRunner:
         plan = ((Phase.TRIAL_A, profile_a, timing.trial_s), (Phase.GAP, None, timing.gap_s),
                 (Phase.TRIAL_B, profile_b, timing.trial_s))
         for phase, profile, duration_s in plan:
-            if profile is not None:
-                if not driver.command(partial(driver.exo.set_profile, profile)):
-                    self._repeat(number, Outcome.LINK_LOST)
-                    return None
+            if profile is not None and not driver.command(partial(driver.exo.set_profile,
+                                                                  profile)):
+                self._repeat(number, Outcome.LINK_LOST)
+                return None
             label = "off" if profile is None else f"{phase.value[-1].upper()}: {_name(profile)}"
             result = driver.run(info(phase, label), duration_s, profile is not None,
                                 None if profile is None else profile.id)

@@ -59,14 +59,15 @@ class LiveDisplay:
         self._live = Live(console=console, auto_refresh=False, transient=False)
         self._last_draw = 0.0
         self._sample_count = 0
+        self._started = False
 
     def __enter__(self) -> LiveDisplay:
-        self._live.__enter__()
-        return self
+        return self  # the panel appears with the first phase, not before the device is open
 
     def __exit__(self, *exc: object) -> None:
-        self._draw(force=True)
-        self._live.__exit__(None, None, None)
+        if self._started:
+            self._draw(force=True)
+            self._live.__exit__(None, None, None)
 
     # -- SessionObserver ----------------------------------------------------------------------
 
@@ -101,6 +102,11 @@ class LiveDisplay:
     # -- drawing ------------------------------------------------------------------------------
 
     def _draw(self, force: bool = False) -> None:
+        if self.info is None:
+            return
+        if not self._started:
+            self._live.__enter__()
+            self._started = True
         wall = time.monotonic()
         if not force and wall - self._last_draw < 0.1:
             return

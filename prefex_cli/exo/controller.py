@@ -195,7 +195,10 @@ class Controller:
         if n == 0:
             return ControlOutput(np.zeros((0, _LEGS)), np.zeros(0), np.zeros(0, np.int32))
         gain = self._gain.at(times)
-        target = self._limit.apply(gain[:, None] * self._mix(times, phases))
+        if gain.any():
+            target = self._limit.apply(gain[:, None] * self._mix(times, phases))
+        else:  # assistance off: the profiles' torque is not needed
+            target = np.zeros((n, _LEGS))
         envelope = self._envelope_at(times)
         torque = _slew(target, self._last_torque_nm, self._step_nm, envelope)
         self._last_torque_nm = torque[-1].copy()

@@ -2,7 +2,8 @@
 
 Method (heel strike from the hip angle plus the previous stride time):
 
-1. Low-pass the angle: 2nd-order Butterworth at ``cutoff_hz`` (state carried between calls).
+1. Low-pass the angle: 2nd-order Butterworth at ``cutoff_hz`` (:mod:`filters`, started at
+   rest on the first sample, state carried between calls).
    Its group delay at the gait's frequencies, ``delay_s`` ~ sqrt(2) / (2 pi f_c), is subtracted
    from every time taken off the filtered signal.
 2. Alternating extremum detection with hysteresis: track the running maximum; confirm it once the
@@ -38,10 +39,10 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
 
 from ..errors import UsageError
 from . import gait_model
+from .filters import RecursiveFilter, butterworth_lowpass
 
 SATURATION_PCT = 99.9
 _STRIDE_BOUNDS_S = (0.4, 3.0)
@@ -83,11 +84,8 @@ class PhaseOutput(NamedTuple):
 class _LegEstimator:
     """The estimator of one leg (module doc); ``step`` takes consecutive ticks."""
 
-    def __init__(self, config: PhaseEstimatorConfig, b: NDArray[np.float64],
-                 a: NDArray[np.float64]) -> None:
+    def __init__(self, config: PhaseEstimatorConfig) -> None:
         self.config = config
-        self._b, self._a = b, a
-        self._zi: NDArray[np.float64] | None = None
         self._seeking_max = False
         self._extreme = math.inf  # the running minimum (seeking a minimum) or maximum
         self._extreme_time_s = 0.0
@@ -98,29 +96,26 @@ class _LegEstimator:
         self._anchor: tuple[float, float] | None = None  # (heel strike time, stride time)
         self._pending: tuple[float, float] | None = None
 
-    def _filter(self, angle: NDArray[np.float64]) -> NDArray[np.float64]:
-        if self._zi is None:  # start at rest on the first sample: no start-up transient
-            self._zi = signal.lfilter_zi(self._b, self._a) * angle[0]
-        filtered, self._zi = signal.lfilter(self._b, self._a, angle, zi=self._zi)
-        return np.asarray(filtered)
-
     def _extrema(self, times: NDArray[np.float64],
                  x: NDArray[np.float64]) -> list[tuple[int, tuple[float, float]]]:
-        """Run the alternating detector: (tick, predicted heel strike) per confirmed maximum."""
+        """Run the alternating detector: (tick, predicted heel strike) per confirmed maximum.
+
+        Both searches are a search for a maximum of ``sign * x`` (sign -1 for a minimum);
+        negation and max are exact, so this is the same as searching x itself."""
         h = self.config.hysteresis_deg
         n, pos = x.shape[0], 0
         confirmations: list[tuple[int, tuple[float, float]]] = []
         while pos < n:
-            seg = x[pos:]
             sign = 1.0 if self._seeking_max else -1.0
-            running = sign * np.maximum.accumulate(np.concatenate(([sign * self._extreme],
-                                                                   sign * seg)))[1:]
-            crossed = sign * (running - seg) > h
-            if not crossed.any():
-                self._update_extreme(times[pos:], seg, sign)
+            signed = x[pos:] if self._seeking_max else np.negative(x[pos:])
+            running = np.maximum.accumulate(signed)
+            np.maximum(running, sign * self._extreme, out=running)
+            crossed = running - signed > h
+            j = int(np.argmax(crossed))  # the first crossing, or 0 if there is none
+            if not crossed[j]:
+                self._update_extreme(times[pos:], signed, sign)
                 break
-            j = int(np.argmax(crossed))
-            self._update_extreme(times[pos:pos + j], seg[:j], sign)
+            self._update_extreme(times[pos:pos + j], signed[:j], sign)
             if self._seeking_max:
                 predicted = self._confirm_maximum()
                 if predicted is not None:
@@ -128,17 +123,18 @@ class _LegEstimator:
             else:
                 self._last_minimum = self._extreme
             self._seeking_max = not self._seeking_max
-            self._extreme, self._extreme_time_s = float(seg[j]), float(times[pos + j])
+            self._extreme, self._extreme_time_s = float(x[pos + j]), float(times[pos + j])
             pos += j + 1
         return confirmations
 
-    def _update_extreme(self, times: NDArray[np.float64], seg: NDArray[np.float64],
+    def _update_extreme(self, times: NDArray[np.float64], signed: NDArray[np.float64],
                         sign: float) -> None:
-        if seg.size == 0:
+        """Track the extreme over ``signed`` = sign * x (the first of equal values wins)."""
+        if signed.size == 0:
             return
-        k = int(np.argmax(sign * seg))
-        if sign * seg[k] > sign * self._extreme:
-            self._extreme, self._extreme_time_s = float(seg[k]), float(times[k])
+        k = int(np.argmax(signed))
+        if signed[k] > sign * self._extreme:
+            self._extreme, self._extreme_time_s = sign * float(signed[k]), float(times[k])
 
     def _confirm_maximum(self) -> tuple[float, float] | None:
         """(heel strike time, stride time) predicted from the maximum just confirmed."""
@@ -162,12 +158,12 @@ class _LegEstimator:
         return sum(self._intervals) / len(self._intervals)
 
     def step(self, times: NDArray[np.float64],
-             angle_deg: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+             filtered: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Phase and heel strikes at ``times`` (n,) from the low-passed hip angle (n,)."""
         n = times.shape[0]
         heel_strike = np.zeros(n, dtype=bool)
         if n == 0:
             return np.zeros(0), heel_strike
-        filtered = self._filter(angle_deg)
         anchors: list[tuple[int, tuple[float, float]]] = []
         pending, earliest = self._pending, 0
         confirmations: list[tuple[int, tuple[float, float] | None]] = [
@@ -196,7 +192,8 @@ def _phase(times: NDArray[np.float64], anchor: tuple[float, float] | None) -> ND
     if anchor is None:
         return np.full(times.shape, np.nan)
     heel_strike_s, stride_s = anchor
-    return np.clip(100.0 * (times - heel_strike_s) / stride_s, 0.0, SATURATION_PCT)
+    phase = 100.0 * (times - heel_strike_s) / stride_s
+    return np.minimum(np.maximum(phase, 0.0, out=phase), SATURATION_PCT, out=phase)
 
 
 class PhaseEstimator:
@@ -204,12 +201,15 @@ class PhaseEstimator:
 
     def __init__(self, config: PhaseEstimatorConfig = PhaseEstimatorConfig()) -> None:
         self.config = config
-        b, a = signal.butter(2, config.cutoff_hz, fs=config.rate_hz)
-        self._legs = [_LegEstimator(config, b, a) for _ in range(2)]
+        # start at rest on the first sample: no start-up transient
+        self._filter = RecursiveFilter(*butterworth_lowpass(config.cutoff_hz, config.rate_hz),
+                                       channels=(2,), start_at_rest=True)
+        self._legs = [_LegEstimator(config) for _ in range(2)]
 
     def step(self, time_s: ArrayLike, hip_angle_deg: ArrayLike) -> PhaseOutput:
         times = np.asarray(time_s, dtype=float).reshape(-1)
         angles = np.asarray(hip_angle_deg, dtype=float).reshape(times.shape[0], 2)
+        filtered = np.ascontiguousarray(self._filter.step(angles).T)  # (2, n): legs
         phase = np.empty((times.shape[0], 2))
         heel_strike = np.empty((times.shape[0], 2), dtype=bool)
         # Chunks bound the cost of the searches (each scans the rest of its chunk); the result
@@ -218,5 +218,5 @@ class PhaseEstimator:
             part = slice(start, start + _CHUNK_TICKS)
             for leg, estimator in enumerate(self._legs):
                 phase[part, leg], heel_strike[part, leg] = estimator.step(times[part],
-                                                                          angles[part, leg])
+                                                                          filtered[leg, part])
         return PhaseOutput(phase, heel_strike)

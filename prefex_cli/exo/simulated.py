@@ -11,9 +11,10 @@ Every control tick i (time i / control_rate_hz, 500 Hz) and leg:
                           a = exp(-dt / actuator_time_constant_s),  e_i ~ N(0, torque_noise_nm^2)
 
 plus a 100 Hz motion-capture stream of the walker's true angles (with IMU noise) and foot
-contacts. All filters carry their state and every random draw is made in tick order from its
-own stream of ``seed``, so a run is bit for bit the same for any split into blocks, and the same
-seed gives the same telemetry.
+contacts. The filters (:mod:`filters`: numpy only, their output bit-identical for any split)
+carry their state and every random draw is made in tick order from its own stream of ``seed``,
+so a run is bit for bit the same for any split into blocks, and the same seed gives the same
+telemetry.
 
 Lazy catch-up: ``advance_to(t_s)`` simulates every tick up to ``t_s`` in vectorized blocks
 (at most ``max_block_s`` each); every interface method first advances to ``clock.now_s()``, so a
@@ -23,7 +24,7 @@ and every tick's lateness on the wall clock is recorded (``lateness``).
 
 The sensor side (walker, encoder, velocity, phase estimation, mocap) does not depend on the
 torque (the walker's kinematics are fixed), so it is computed ahead in chunks of
-``sensor_block_s`` (default 1 s on a virtual clock, 20 ms on the wall clock) and only the
+``sensor_block_s`` (default 2 s on a virtual clock, 20 ms on the wall clock) and only the
 controller and actuator run block by block up to the asked time; the result is the same.
 """
 
@@ -34,11 +35,11 @@ import math
 import os
 import sys
 import threading
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal
 
 from ..errors import DeviceError, UsageError
 from ..profiles import TorqueProfile
@@ -46,6 +47,7 @@ from ..protocol import ProtocolSpec
 from ..session.clock import Clock
 from .base import DeviceInfo, LinkState, MocapBlock, TelemetryBlock
 from .controller import Controller, ControllerState
+from .filters import RecursiveFilter, butterworth_lowpass, first_order_lag
 from .phase import PhaseEstimator, PhaseEstimatorConfig
 from .walker import GroundTruth, SimulatedMocap, Walker, WalkerParams
 
@@ -72,8 +74,7 @@ class SensorSpec:
             raise UsageError("encoder resolution and actuator time constant must be positive")
 
 
-@dataclass(frozen=True, eq=False)
-class _Sensed:
+class _Sensed(NamedTuple):
     """The sensor side of consecutive ticks: (n,) times, (n, 2) the rest."""
 
     time_s: NDArray[np.float64]
@@ -83,14 +84,18 @@ class _Sensed:
     heel_strike: NDArray[np.bool_]
 
     def part(self, start: int, stop: int) -> _Sensed:
-        return _Sensed(*(getattr(self, f.name)[start:stop] for f in fields(self)))
+        return _Sensed(self.time_s[start:stop], self.hip_angle_deg[start:stop],
+                       self.hip_velocity_deg_s[start:stop], self.phase_pct[start:stop],
+                       self.heel_strike[start:stop])
 
     def after(self, start: int) -> _Sensed:
         return self.part(start, len(self.time_s))
 
     def join(self, other: _Sensed) -> _Sensed:
-        return _Sensed(*(np.concatenate([getattr(self, f.name), getattr(other, f.name)])
-                         for f in fields(self)))
+        if not len(self.time_s):
+            return other
+        return _Sensed(*(np.concatenate([mine, theirs])
+                         for mine, theirs in zip(self, other, strict=True)))
 
 
 class SimulatedExo:
@@ -118,15 +123,14 @@ class SimulatedExo:
         self.controller = Controller(protocol.safety, protocol.shape, self.rate_hz)
         self.estimator = PhaseEstimator(PhaseEstimatorConfig(
             rate_hz=self.rate_hz, prior_stride_s=protocol.stride_time_s))
-        self._velocity_b, self._velocity_a = signal.butter(2, sensors.velocity_cutoff_hz,
-                                                           fs=self.rate_hz)
-        self._velocity_zi = np.zeros((2, 2))
-        self._lag = math.exp(-1.0 / (self.rate_hz * sensors.actuator_time_constant_s))
-        self._actuator_zi = np.zeros((1, 2))
+        self._velocity_filter = RecursiveFilter(
+            *butterworth_lowpass(sensors.velocity_cutoff_hz, self.rate_hz), channels=(2,))
+        self._actuator = RecursiveFilter(
+            *first_order_lag(sensors.actuator_time_constant_s, self.rate_hz), channels=(2,))
         self._previous_angle: NDArray[np.float64] | None = None
         self._next_tick = 0
         if sensor_block_s is None:  # small chunks on the wall clock keep every tick short
-            sensor_block_s = 1.0 if clock.is_virtual else 0.02
+            sensor_block_s = 2.0 if clock.is_virtual else 0.02
         self._sensor_block_ticks = max(1, round(sensor_block_s * self.rate_hz))
         self._buffer: _Sensed | None = None
         self._sensed_stop = 0
@@ -163,14 +167,12 @@ class SimulatedExo:
         """Controller and actuator for ticks [first, stop), on the sensors' precomputed output."""
         sensed = self._sensed(first, stop)
         command = self.controller.command(sensed.time_s, sensed.phase_pct)
-        lagged, self._actuator_zi = signal.lfilter([1.0 - self._lag], [1.0, -self._lag],
-                                                   command.torque_nm, axis=0,
-                                                   zi=self._actuator_zi)
+        lagged = self._actuator.step(command.torque_nm)
         noise = self.sensors.torque_noise_nm * self._torque_rng.standard_normal((stop - first, 2))
         self._telemetry.append(TelemetryBlock(
             time_s=sensed.time_s, hip_angle_deg=sensed.hip_angle_deg,
             hip_velocity_deg_s=sensed.hip_velocity_deg_s, torque_command_nm=command.torque_nm,
-            torque_measured_nm=np.asarray(lagged) + noise, phase_pct=sensed.phase_pct,
+            torque_measured_nm=lagged + noise, phase_pct=sensed.phase_pct,
             heel_strike=sensed.heel_strike, assistance=command.gain,
             profile_id=command.profile_id))
         self._release_frames(float(sensed.time_s[-1]))
@@ -198,14 +200,13 @@ class SimulatedExo:
         angle = np.round(noisy / s.encoder_resolution_deg) * s.encoder_resolution_deg
         previous = angle[0] if self._previous_angle is None else self._previous_angle
         difference = np.diff(angle, axis=0, prepend=previous[None, :]) * self.rate_hz
-        velocity, self._velocity_zi = signal.lfilter(self._velocity_b, self._velocity_a,
-                                                     difference, axis=0, zi=self._velocity_zi)
+        velocity = self._velocity_filter.step(difference)
         self._previous_angle = angle[-1].copy()
         estimate = self.estimator.step(times, angle)
         frames = self._mocap.frames_until(float(times[-1]))
         if len(frames):
             self._pending_frames.append(frames)
-        return _Sensed(times, angle, np.asarray(velocity), estimate.phase_pct,
+        return _Sensed(times, angle, velocity, estimate.phase_pct,
                        estimate.heel_strike)
 
     def _release_frames(self, until_s: float) -> None:

@@ -98,14 +98,14 @@ class Walker:
         self.params = params
         self._rng = rng
         self._heel_strikes = np.zeros(1)  # right heel strikes t_0 < t_1 < ..., grown lazily
-        self._grid = np.arange(_TABLE_SIZE + 1) / _TABLE_SIZE
-        u = gait_model.normative_phase(self._grid[:-1], params.stance_swing_ratio)
+        u = gait_model.normative_phase(np.arange(_TABLE_SIZE) / _TABLE_SIZE,
+                                       params.stance_swing_ratio)
         hip = gait_model.HIP_MEAN_DEG + params.hip_offset_deg + params.rom_scale * (
             gait_model.hip_flexion_deg(u) - gait_model.HIP_MEAN_DEG)
         knee = gait_model.KNEE_MEAN_DEG + params.knee_offset_deg + params.rom_scale * (
             gait_model.knee_flexion_deg(u) - gait_model.KNEE_MEAN_DEG)
-        self._hip_table = np.append(hip, hip[0])  # one cycle, closed for interpolation
-        self._knee_table = np.append(knee, knee[0])
+        self._hip_table = _Table(hip)
+        self._knee_table = _Table(knee)
 
     # --- strides ---------------------------------------------------------------------------
 
@@ -157,17 +157,13 @@ class Walker:
         c = self.cycle_coordinate(np.asarray(time_s, dtype=float).reshape(-1))
         return np.stack([np.mod(c, 1.0), np.mod(c + 0.5, 1.0)], axis=1)
 
-    def _lookup(self, table: NDArray[np.float64],
-                fraction: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.interp(fraction.ravel(), self._grid, table).reshape(fraction.shape)
-
     def hip_flexion_deg(self, time_s: ArrayLike) -> NDArray[np.float64]:
         """(n, 2) true hip flexion, deg, flexion positive."""
-        return self._lookup(self._hip_table, self._cycle_fraction(time_s))
+        return self._hip_table.at(_TablePosition(self._cycle_fraction(time_s)))
 
     def knee_flexion_deg(self, time_s: ArrayLike) -> NDArray[np.float64]:
         """(n, 2) true knee flexion, deg, flexion positive."""
-        return self._lookup(self._knee_table, self._cycle_fraction(time_s))
+        return self._knee_table.at(_TablePosition(self._cycle_fraction(time_s)))
 
     def foot_contact(self, time_s: ArrayLike) -> NDArray[np.bool_]:
         """(n, 2) True while the foot is on the ground (stance)."""
@@ -177,8 +173,8 @@ class Walker:
                                                      NDArray[np.bool_]]:
         """(hip, knee, foot contact), each (n, 2), from one evaluation of the phase."""
         fraction = self._cycle_fraction(time_s)
-        return (self._lookup(self._hip_table, fraction),
-                self._lookup(self._knee_table, fraction),
+        position = _TablePosition(fraction)
+        return (self._hip_table.at(position), self._knee_table.at(position),
                 fraction < self.params.toe_off_fraction)
 
     # --- ground truth ----------------------------------------------------------------------
@@ -194,6 +190,32 @@ class Walker:
         return GroundTruth(until_s,
                            (self.heel_strikes_s(0, until_s), self.heel_strikes_s(1, until_s)),
                            (self.toe_offs_s(0, until_s), self.toe_offs_s(1, until_s)))
+
+
+class _TablePosition:
+    """Where cycle fractions ``v`` in [0, 1) fall on the tables' uniform grid of _TABLE_SIZE
+    points: v N = index + weight, 0 <= weight <= 1 (computed once, read by several tables)."""
+
+    def __init__(self, fraction: NDArray[np.float64]) -> None:
+        self.shape = fraction.shape
+        scaled = fraction.ravel() * _TABLE_SIZE
+        self.index = np.minimum(scaled.astype(np.intp), _TABLE_SIZE - 1)
+        self.weight = scaled - self.index
+
+
+class _Table:
+    """One cycle of an angle at v = k / N, k < N, linearly interpolated (closed: v = 1 is v = 0):
+    f(v) = f_k + (v N - k) (f_{k+1} - f_k), k = floor(v N)."""
+
+    def __init__(self, values: NDArray[np.float64]) -> None:
+        closed = np.append(values, values[0])
+        self._values = closed[:-1]
+        self._steps = np.diff(closed)
+
+    def at(self, position: _TablePosition) -> NDArray[np.float64]:
+        index = position.index
+        return (self._values[index] + position.weight * self._steps[index]).reshape(
+            position.shape)
 
 
 class SimulatedMocap:

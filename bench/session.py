@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -19,6 +20,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the prefex command sets it
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from prefex_cli.log.reader import read_session  # noqa: E402
 from prefex_cli.protocol import load_protocol  # noqa: E402

@@ -8,13 +8,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from ..analysis.pipeline import AnalysisResult, analyze_paths
 from ..errors import UsageError
 from .common import console, err_console, fail, run
+
+if TYPE_CHECKING:  # the analysis (matplotlib, scipy.stats) loads only when a command uses it
+    from ..analysis.pipeline import AnalysisResult
 
 
 def register(app: typer.Typer) -> None:
@@ -59,6 +62,8 @@ def analyze_with_progress(paths: Sequence[Path], out: Path,
                           mvnx: dict[str, Path] | None = None,
                           workers: int | None = None) -> AnalysisResult:
     """Run the analysis with a progress bar; print what was skipped and where the report is."""
+    from ..analysis.pipeline import analyze_paths
+
     columns = (TextColumn("{task.description:<34}"), BarColumn(), MofNCompleteColumn(),
                TimeElapsedColumn())
     with Progress(*columns, console=console, transient=True,

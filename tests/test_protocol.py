@@ -81,7 +81,7 @@ BAD = [
     ("timing: [1, 2]\n", "timing: expected a mapping, got a list"),
     ("learning:\n  acquisition: guess\n",
      "learning.acquisition: expected one of best_profile_information, mutual_information, "
-     "volume_removal, thompson, disagreement, random, got 'guess'"),
+     "volume_removal, thompson, disagreement, random, best_pair_information, got 'guess'"),
     ("learning:\n  beta: -1\n", "learning.beta: expected a positive number, got -1"),
     ("learning:\n  beta: sometimes\n",
      "learning.beta: expected a positive number or 'infer', got 'sometimes'"),

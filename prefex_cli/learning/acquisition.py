@@ -8,6 +8,13 @@ p_bar = mean_m p_m and H2(p) = -p log2 p - (1 - p) log2 (1 - p):
 - ``best_profile_information``: I(answer; b) in bits, b = argmax_i r_i the best profile:
   H2(p_bar) - sum_b P(b) H2(p_bar_b), p_bar_b the mean of p_m over the samples whose best is b.
   This equals the expected drop of the entropy of P(best), computed exactly on the samples.
+- ``best_pair_information``: I(answer; (b, c)) in bits, the same formula with the samples
+  grouped by the ordered pair (best profile b, runner-up c) instead of b alone: between
+  best_profile_information and mutual information (the limit of ever finer groups). On
+  4 x 200 simulated participants at beta 5 (seeds 11-14, 12 answers) it raised the median
+  alignment from 0.834 to 0.854 and top-1 from 0.45 to 0.48 over best_profile_information at
+  about equal regret, but with beta inferred its top-1 fell from 0.47 to 0.44, and on the
+  benchmark's seed its regret was 0.067 (0.058): so it is not the default.
 - ``mutual_information``: I(answer; w) in bits, APReL's formula
   (1/S) sum_m sum_r p_mr log2(S p_mr / sum_m' p_m'r) = H2(p_bar) - mean_m H2(p_m).
 - ``volume_removal``: min over the answers of the expected volume removed, 1 - p_bar_r,
@@ -67,10 +74,16 @@ class AcquisitionContext:
     def best_groups(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
         """(one-hot (B, S) of the samples' best profile, over the B profiles that are best
         for some sample; the sample count of each (B,))."""
-        groups, members = np.unique(self.best_index, return_inverse=True)
-        indicator = np.zeros((len(groups), self.w.shape[0]), dtype=np.float32)
-        indicator[members, np.arange(self.w.shape[0])] = 1.0
-        return indicator, indicator.sum(axis=1)
+        return _indicator(self.best_index)
+
+    @cached_property
+    def best_pair_groups(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """As ``best_groups``, with the samples grouped by (best profile, runner-up)."""
+        rewards = self.rewards.copy()
+        samples = np.arange(rewards.shape[0])
+        rewards[samples, self.best_index] = -np.inf
+        runner_up = np.argmax(rewards, axis=1)
+        return _indicator(self.best_index * rewards.shape[1] + runner_up)
 
     @cached_property
     def _pair_differences(self) -> NDArray[np.float32]:
@@ -103,6 +116,14 @@ class AcquisitionContext:
         return probability
 
 
+def _indicator(labels: NDArray[np.int64]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """(one-hot (G, S) of each sample's label, over the G labels present; counts (G,))."""
+    groups, members = np.unique(labels, return_inverse=True)
+    indicator = np.zeros((len(groups), labels.shape[0]), dtype=np.float32)
+    indicator[members, np.arange(labels.shape[0])] = 1.0
+    return indicator, indicator.sum(axis=1)
+
+
 AcquisitionFunction = Callable[[AcquisitionContext], NDArray[np.float64]]
 
 
@@ -121,8 +142,10 @@ def _by_block(context: AcquisitionContext,
     return np.concatenate(parts).astype(np.float64) if parts else np.zeros(0)
 
 
-def best_profile_information(context: AcquisitionContext) -> NDArray[np.float64]:
-    indicator, counts = context.best_groups
+def _group_information(context: AcquisitionContext, indicator: NDArray[np.float32],
+                       counts: NDArray[np.float32]) -> NDArray[np.float64]:
+    """I(answer; g) in bits (P,), g the group of ``indicator`` (G, S) with ``counts`` (G,):
+    H2(p_bar) - sum_g P(g) H2(p_bar_g)."""
     share = counts / counts.sum()
 
     def score(block: slice) -> NDArray[np.floating]:
@@ -132,6 +155,14 @@ def best_profile_information(context: AcquisitionContext) -> NDArray[np.float64]
                           - share @ binary_entropy_bits(group_mean))
 
     return _by_block(context, score)
+
+
+def best_profile_information(context: AcquisitionContext) -> NDArray[np.float64]:
+    return _group_information(context, *context.best_groups)
+
+
+def best_pair_information(context: AcquisitionContext) -> NDArray[np.float64]:
+    return _group_information(context, *context.best_pair_groups)
 
 
 def mutual_information(context: AcquisitionContext) -> NDArray[np.float64]:
@@ -177,6 +208,7 @@ ACQUISITIONS: dict[str, AcquisitionFunction] = {
     "thompson": thompson,
     "disagreement": disagreement,
     "random": random,
+    "best_pair_information": best_pair_information,
 }
 ACQUISITION_NAMES: tuple[str, ...] = tuple(ACQUISITIONS)
 

@@ -12,6 +12,7 @@ from prefex_cli.errors import UsageError
 from prefex_cli.learning.acquisition import (
     ACQUISITION_NAMES,
     AcquisitionContext,
+    best_pair_information,
     best_profile_information,
     disagreement,
     get_acquisition,
@@ -82,6 +83,31 @@ def test_best_profile_information_never_exceeds_mutual_information() -> None:
     assert np.all(best_profile_information(context) <= mutual_information(context) + TOLERANCE)
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_best_pair_information_is_the_expected_drop_of_best_pair_entropy(seed: int) -> None:
+    context = _case(seed, samples=9)
+    got = best_pair_information(context)
+    leaders = [tuple(int(k) for k in np.argsort(-(context.features @ w))[:2]) for w in context.w]
+    groups = sorted(set(leaders))
+    prior = [leaders.count(g) / len(leaders) for g in groups]
+    for index, pair in enumerate(map(tuple, context.pairs)):
+        p = _answer_probabilities(context, pair)
+        expected = _entropy_bits(prior)
+        for r in range(2):
+            p_answer = sum(row[r] for row in p) / len(p)
+            posterior = [sum(row[r] for row, g in zip(p, leaders, strict=True) if g == group)
+                         / len(p) / p_answer for group in groups]
+            expected -= p_answer * _entropy_bits(posterior)
+        assert got[index] == pytest.approx(expected, abs=TOLERANCE)
+
+
+def test_best_pair_information_lies_between_best_profile_and_mutual_information() -> None:
+    context = _case(4, samples=50, profiles=8)
+    pair_information = best_pair_information(context)
+    assert np.all(best_profile_information(context) <= pair_information + TOLERANCE)
+    assert np.all(pair_information <= mutual_information(context) + TOLERANCE)
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_volume_removal_maximizes_the_smaller_removed_volume(seed: int) -> None:
     context = _case(seed)
@@ -123,7 +149,8 @@ def test_thompson_pairs_the_best_profiles_of_two_draws() -> None:
 
 def test_registry_names_and_unknown_name() -> None:
     assert ACQUISITION_NAMES == ("best_profile_information", "mutual_information",
-                                 "volume_removal", "thompson", "disagreement", "random")
+                                 "volume_removal", "thompson", "disagreement", "random",
+                                 "best_pair_information")
     for name in ACQUISITION_NAMES:
         scores = get_acquisition(name)(_case(6))
         assert scores.shape == (10,) and np.all(np.isfinite(scores))
@@ -131,4 +158,4 @@ def test_registry_names_and_unknown_name() -> None:
         get_acquisition("entropy")
     assert str(error.value) == (
         "unknown acquisition 'entropy'; valid: best_profile_information, mutual_information, "
-        "volume_removal, thompson, disagreement, random")
+        "volume_removal, thompson, disagreement, random, best_pair_information")

@@ -36,7 +36,7 @@ W_STAR = np.array([0.6, -0.2, 0.1, 0.5, -0.4, 0.3]) / np.linalg.norm([0.6, -0.2,
 
 @pytest.mark.parametrize("acquisition", ["best_profile_information", "mutual_information",
                                          "volume_removal", "thompson", "disagreement",
-                                         "random"])
+                                         "random", "best_pair_information"])
 def test_queries_are_valid_new_pairs_and_stable_until_answered(acquisition: str) -> None:
     learner = Learner(_features(), LearnerSettings(acquisition=acquisition, seed=1,
                                                    prior_samples=2000))
@@ -114,7 +114,7 @@ def test_a_pair_asked_again_once_every_pair_is_used() -> None:
 @pytest.mark.parametrize("settings, message", [
     (dict(acquisition="entropy"), "unknown acquisition 'entropy'; valid: "
      "best_profile_information, mutual_information, volume_removal, thompson, disagreement, "
-     "random"),
+     "random, best_pair_information"),
     (dict(beta=0.0), "beta must be a positive number, got 0"),
     (dict(beta=-2.0), "beta must be a positive number, got -2"),
     (dict(mode="botorch"), "unknown learning mode 'botorch'; valid: prefex, aprel"),

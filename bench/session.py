@@ -44,7 +44,7 @@ def in_process(directory: Path, seed: int) -> dict[str, float]:
     run_session(SessionSettings(out=session, **common))  # type: ignore[arg-type]
     middle = time.perf_counter()
     run_validation(SessionSettings(out=directory / f"b{seed}-val.mcap", **common),  # type: ignore[arg-type]
-                   read_session(session))
+                   read_session(session, telemetry=False))
     ended = time.perf_counter()
     return {"session_s": middle - started, "validation_s": ended - middle,
             "file_mb": session.stat().st_size / 1e6}

@@ -32,8 +32,8 @@ def runnable(line: str) -> bool:
     words = shlex.split(line)
     if words[1] in ("session", "validate"):
         return "--fast" in words and "--resume" not in words
-    return words[1] in ("protocol", "batch", "inspect", "analyze") or words[1:3] == ["exo",
-                                                                                    "keygen"]
+    return words[1] in ("protocol", "batch", "inspect", "analyze", "simulate") \
+        or words[1:3] == ["exo", "keygen"]
 
 
 def test_the_top_commands_are_the_install_and_test_commands() -> None:
@@ -60,5 +60,6 @@ def test_readme_commands_run(tmp_path: Path) -> None:
                                 capture_output=True, text=True, timeout=300)
         assert result.returncode == 0, f"{line}\n{result.stdout}\n{result.stderr}"
         ran.append(words[1])
-    assert {"protocol", "batch", "session", "validate", "inspect", "analyze", "exo"} <= set(ran)
+    assert {"protocol", "batch", "session", "validate", "inspect", "analyze", "exo",
+            "simulate"} <= set(ran)
     assert (tmp_path / "report" / "report.html").exists()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import SessionFileError
@@ -28,6 +29,7 @@ def prepare_resume(path: Path, protocol_path: Path | None) -> tuple[SessionData,
         salvage(path, repaired)
         os.replace(repaired, path)
         data = read_session(path)
+    data = _with_earlier_segments(path, data)
     if data.kind != "session":
         raise SessionFileError(str(path), f"is a {data.kind} file; only a learning session "
                                "can be resumed")
@@ -44,3 +46,26 @@ def prepare_resume(path: Path, protocol_path: Path | None) -> tuple[SessionData,
         raise SessionFileError(str(path), f"is complete ({len(data.learning)} of "
                                f"{spec.comparisons} comparisons answered); nothing to resume")
     return data, spec
+
+
+def _with_earlier_segments(path: Path, data: SessionData) -> SessionData:
+    """A segment that itself continued an earlier file: prepend that file's answers.
+
+    Follows ``metadata.segment.resumed_from`` back to the first file, so a session resumed
+    twice replays every answer; the latest record of a comparison counts.
+    """
+    learning = {int(r["comparison"]): r for r in data.learning}
+    current, seen = data, {path.resolve()}
+    while (earlier := (current.metadata.get("segment") or {}).get("resumed_from")):
+        previous = Path(earlier)
+        if previous.resolve() in seen:
+            raise SessionFileError(str(path), f"its segments loop back to {previous}")
+        if not previous.exists():
+            raise SessionFileError(str(path), f"continues {previous}, which is missing; "
+                                   "resume needs every earlier segment")
+        seen.add(previous.resolve())
+        current = read_session(previous, telemetry=False)
+        for record in current.learning:
+            learning.setdefault(int(record["comparison"]), record)
+    ordered = tuple(learning[k] for k in sorted(learning))
+    return replace(data, learning=ordered)

@@ -135,3 +135,26 @@ def test_perturbed_torque_never_exceeds_the_limit() -> None:
     assert trial.perturbed["extension_peak_torque"] == 9.0
     assert trial.perturbed["flexion_peak_torque"] == 9.0
     assert trial.perturbed.id == 2000
+
+
+def test_a_session_resumed_twice_replays_every_answer(tmp_path: Path, demo: ProtocolSpec) -> None:
+    from prefex_cli.session.resume import prepare_resume
+
+    answers = ["a", "b", "b", "a"]
+    full = run_session(settings_for(demo, tmp_path / "full.mcap", ParticipantKind.INTERACTIVE),
+                       keys=ScriptedKeys([(14 * k + 12.5, key) for k, key in enumerate(answers)]))
+    first, second, third = (tmp_path / f"{n}.mcap" for n in ("first", "second", "third"))
+    for out, presses, resume in ((first, [(12.5, "a"), (20.0, "q")], None),
+                                 (second, [(12.5, "b"), (20.0, "q")], first)):
+        previous = None if resume is None else prepare_resume(resume, None)[0]
+        with pytest.raises(SessionAborted):
+            run_session(settings_for(demo, out, ParticipantKind.INTERACTIVE),
+                        keys=ScriptedKeys(presses), resume=previous)
+    previous, _ = prepare_resume(second, None)
+    assert [r["comparison"] for r in previous.learning] == [1, 2]
+    resumed = run_session(settings_for(demo, third, ParticipantKind.INTERACTIVE),
+                          keys=ScriptedKeys([(12.5, "b"), (26.5, "a")]), resume=previous)
+    assert read_session(third).metadata["segment"]["index"] == 2
+    assert resumed.preferred == full.preferred
+    assert read_session(third).learning[-1]["p_best"] == \
+        read_session(tmp_path / "full.mcap").learning[-1]["p_best"]

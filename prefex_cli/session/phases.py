@@ -55,7 +55,6 @@ class PhaseDriver:
         self.origin_ns = origin_ns
         self.mocap = mocap
         self.step_s = VIRTUAL_STEP_S if clock.is_virtual else REAL_STEP_S
-        self._paused_total_s = 0.0
 
     # -- time and the log ---------------------------------------------------------------------
 
@@ -66,14 +65,18 @@ class PhaseDriver:
     def event(self, event_kind: str, /, **data: object) -> None:
         self.writer.event(event_kind, dict(data), self.time_ns(), self.device_time_s())
 
-    def device_time_s(self) -> float | None:
-        offset = getattr(self.exo, "clock_offset_s", 0.0)
-        return None if offset is None else self.clock.now_s() + float(offset)
+    def device_time_s(self) -> float:
+        return self.clock.now_s() + self._clock_offset_s()
+
+    def _clock_offset_s(self) -> float:
+        """Device time minus host session time: estimated by a networked device, 0 for the
+        simulator (which runs on the session clock)."""
+        return float(getattr(self.exo, "clock_offset_s", 0.0))
 
     def pump(self) -> TelemetryBlock:
         """Move what the device and the motion capture produced into the log and the display."""
         block = self.exo.read_telemetry()
-        offset_ns = self.origin_ns - round(float(getattr(self.exo, "clock_offset_s", 0.0)) * 1e9)
+        offset_ns = self.origin_ns - round(self._clock_offset_s() * 1e9)
         if len(block):
             self.writer.telemetry(block, offset_ns)
         if self.mocap is not None:
@@ -182,7 +185,6 @@ class PhaseDriver:
             if not keys and self._no_more_input():
                 raise SessionAborted("paused, but the scripted keys ran out")
         paused_s = self.clock.now_s() - started
-        self._paused_total_s += paused_s
         self.event("resume", paused_s=round(paused_s, 3))
         self.observer.notice("Resumed.")
         if assist:

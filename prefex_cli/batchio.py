@@ -1,16 +1,14 @@
-"""Batch files: the JSON and CSV a batch is written as and read back from."""
+"""Batch files: the JSON and CSV ``prefex batch`` writes."""
 
 from __future__ import annotations
 
 import csv
 import io
-from pathlib import Path
 
 import orjson
 
 from .batch import Batch
-from .errors import ProtocolError
-from .profiles import FEATURE_NAMES, TorqueProfile
+from .profiles import FEATURE_NAMES
 from .protocol import ProtocolSpec
 
 
@@ -28,23 +26,3 @@ def batch_csv(batch: Batch) -> str:
         writer.writerow([profile.id, *(f"{v:g}" for v in profile.features)])
     return buffer.getvalue()
 
-
-def read_batch_json(path: Path) -> Batch:
-    """Read a batch written by ``prefex batch`` (errors name the file and the field)."""
-    source = str(path)
-    try:
-        document = orjson.loads(path.read_bytes())
-    except FileNotFoundError:
-        raise ProtocolError(source, "", "no such file", show_got=False) from None
-    except orjson.JSONDecodeError as exc:
-        raise ProtocolError(source, "", f"expected JSON ({exc})", show_got=False) from None
-    if not isinstance(document, dict) or not isinstance(document.get("profiles"), list):
-        raise ProtocolError(source, "profiles", "expected a list of profiles", show_got=False)
-    profiles = []
-    for index, record in enumerate(document["profiles"]):
-        missing = [name for name in FEATURE_NAMES if name not in record]
-        if missing:
-            raise ProtocolError(source, f"profiles[{index}]", "missing "
-                                + ", ".join(missing), show_got=False)
-        profiles.append(TorqueProfile.from_mapping(record, id=index))
-    return Batch(tuple(profiles), int(document.get("seed", 0)))

@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ProtocolError, UsageError
+from .errors import ProtocolError
 from .learning.acquisition import ACQUISITION_NAMES
 from .profiles import (
     DEVICE_MAX_TORQUE_NM,
@@ -357,9 +357,3 @@ def _check_lobes(top: Section, features: FeatureSpace, shape: LobeShape) -> None
         raise ProtocolError(top.source, "shape", "expected the flexion lobe to end (by "
                             f"{flexion_end:g} %GC) before the next extension onset "
                             f"({extension_onset:g} %GC)", show_got=False)
-
-
-def require_positive(name: str, value: float) -> float:
-    if not value > 0:
-        raise UsageError(f"{name} must be positive, got {value:g}")
-    return value

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import signal
-import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -95,7 +94,3 @@ def parse_floats(text: str, count: int, option: str) -> tuple[float, ...]:
         raise UsageError(f"{option}: expected {count} comma-separated numbers, got "
                          f"{len(values)}")
     return values
-
-
-def stdout_is_terminal() -> bool:
-    return sys.stdout.isatty()

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, replace
 from typing import Any
@@ -205,6 +205,3 @@ def _resume_hint(settings: SessionSettings, reason: str, kind: str) -> str:
                 "again to redo it.")
     return (f"{reason}; assistance is off and {settings.out} is closed. To continue: prefex "
             f"session --resume {settings.out} --out NEW.mcap (with the same options)")
-
-
-ProgressCallback = Callable[[str], None]

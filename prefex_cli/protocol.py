@@ -15,6 +15,7 @@ from typing import Any
 
 from .errors import ProtocolError
 from .learning.acquisition import ACQUISITION_NAMES
+from .learning.settings import LEARNING_MODES, LearnerSettings
 from .profiles import (
     DEVICE_MAX_TORQUE_NM,
     FEATURE_NAMES,
@@ -28,6 +29,8 @@ from .profiles import (
 from .yamlread import Section, check_number, load_yaml_mapping, mapping_items
 
 PROTOCOL_FORMAT_VERSION = 1
+#: The learning core's own defaults are the protocol's (a protocol adds nothing of its own).
+_LEARNER = LearnerSettings()
 
 PAPER_RANGES: dict[str, tuple[float, float]] = {
     "extension_peak_torque": (5.0, 8.0),
@@ -101,13 +104,13 @@ class LearningSpec:
     """The preference learner. ``beta`` None means beta is inferred with a log-uniform prior
     over ``beta_prior``; ``equal_delta`` is the weak-comparison delta of APReL."""
 
-    mode: str = "prefex"
-    acquisition: str = "best_profile_information"
-    beta: float | None = None
-    beta_prior: tuple[float, float] = (0.5, 20.0)
-    equal_delta: float = 0.1
-    exclude_asked: bool = True
-    prior_samples: int = 20000
+    mode: str = _LEARNER.mode
+    acquisition: str = _LEARNER.acquisition
+    beta: float | None = _LEARNER.beta
+    beta_prior: tuple[float, float] = _LEARNER.beta_prior
+    equal_delta: float = _LEARNER.equal_delta
+    exclude_asked: bool = _LEARNER.exclude_asked
+    prior_samples: int = _LEARNER.prior_samples
 
 
 @dataclass(frozen=True)
@@ -166,6 +169,10 @@ class ProtocolSpec:
         }
 
 
+#: Every default of a protocol file, in one place: the dataclass defaults above.
+_DEFAULT = ProtocolSpec()
+
+
 def load_protocol(path: Path | str) -> ProtocolSpec:
     """Read and validate a protocol file; raises ProtocolError naming the file and key."""
     return parse_protocol(load_yaml_mapping(path), str(path))
@@ -186,23 +193,27 @@ def parse_protocol(document: dict[str, Any], source: str) -> ProtocolSpec:
     features = _features(top.section("features"))
     shape = _shape(top.section("shape"))
     batch = top.section("batch")
-    batch_size = batch.integer("size", 40, minimum=2)
+    batch_size = batch.integer("size", _DEFAULT.batch_size, minimum=2)
     batch.finish()
     grid = features.grid_size()
     if grid < batch_size:
         raise batch.error("size", f"expected at most {grid} (the distinct profiles on the "
                           "grid)", batch_size)
-    comparisons = top.integer("comparisons", 12, minimum=1)
+    comparisons = top.integer("comparisons", _DEFAULT.comparisons, minimum=1)
     timing = _timing(top.section("timing"))
     familiarization = _familiarization(top.section("familiarization"))
     validation = _validation(top.section("validation"))
     treadmill = top.section("treadmill")
-    speed = treadmill.number("speed_m_s", 1.1, positive=True, maximum=5.0)
-    stride = treadmill.number("stride_time_s", 1.1, minimum=0.5, maximum=3.0)
+    speed = treadmill.number("speed_m_s", _DEFAULT.treadmill_speed_m_s, positive=True,
+                             maximum=5.0)
+    stride = treadmill.number("stride_time_s", _DEFAULT.stride_time_s, minimum=0.5,
+                              maximum=3.0)
     treadmill.finish()
     rates = top.section("rates")
-    control_hz = rates.number("control_hz", 500.0, minimum=50.0, maximum=2000.0)
-    mocap_hz = rates.number("mocap_hz", 100.0, minimum=10.0, maximum=1000.0)
+    control_hz = rates.number("control_hz", _DEFAULT.control_rate_hz, minimum=50.0,
+                              maximum=2000.0)
+    mocap_hz = rates.number("mocap_hz", _DEFAULT.mocap_rate_hz, minimum=10.0,
+                            maximum=1000.0)
     rates.finish()
     safety = _safety(top.section("safety"), features)
     learning = _learning(top.section("learning"))
@@ -245,27 +256,32 @@ def _features(section: Section) -> FeatureSpace:
 
 
 def _shape(section: Section) -> LobeShape:
+    default = _DEFAULT.shape
     shape = LobeShape(
-        extension_fall_pct=section.number("extension_fall_pct", 20.0, positive=True,
-                                          maximum=50.0),
-        flexion_fall_pct=section.number("flexion_fall_pct", 15.0, positive=True, maximum=50.0),
-        plateau_pct=section.number("plateau_pct", 0.0, minimum=0.0, maximum=30.0),
-        smoothing=Smoothing(section.choice("smoothing", [s.value for s in Smoothing], "c1")),
+        extension_fall_pct=section.number("extension_fall_pct", default.extension_fall_pct,
+                                          positive=True, maximum=50.0),
+        flexion_fall_pct=section.number("flexion_fall_pct", default.flexion_fall_pct,
+                                        positive=True, maximum=50.0),
+        plateau_pct=section.number("plateau_pct", default.plateau_pct, minimum=0.0,
+                                   maximum=30.0),
+        smoothing=Smoothing(section.choice("smoothing", [s.value for s in Smoothing],
+                                           default.smoothing.value)),
     )
     section.finish()
     return shape
 
 
 def _timing(section: Section) -> TimingSpec:
-    timing = TimingSpec(trial_s=section.number("trial_s", 20.0, positive=True),
-                        gap_s=section.number("gap_s", 5.0, positive=True),
-                        answer_s=section.number("answer_s", 5.0, positive=True))
+    default = _DEFAULT.timing
+    timing = TimingSpec(trial_s=section.number("trial_s", default.trial_s, positive=True),
+                        gap_s=section.number("gap_s", default.gap_s, positive=True),
+                        answer_s=section.number("answer_s", default.answer_s, positive=True))
     section.finish()
     return timing
 
 
 def _familiarization(section: Section) -> FamiliarizationSpec:
-    duration = section.number("duration_s", 600.0, positive=True)
+    duration = section.number("duration_s", _DEFAULT.familiarization.duration_s, positive=True)
     values = dict(FAMILIARIZATION_PROFILE)
     if section.has("profile"):
         table = Section(section.source, section.key_path("profile"), section.raw("profile"))
@@ -280,7 +296,8 @@ def _familiarization(section: Section) -> FamiliarizationSpec:
 
 
 def _validation(section: Section) -> ValidationSpec:
-    groups_raw = section.raw("groups", list(PERTURBATION_GROUPS))
+    default = _DEFAULT.validation
+    groups_raw = section.raw("groups", list(default.groups))
     if not isinstance(groups_raw, list) or not groups_raw:
         raise section.error("groups", "expected a non-empty list of "
                             + ", ".join(PERTURBATION_GROUPS), groups_raw)
@@ -290,17 +307,21 @@ def _validation(section: Section) -> ValidationSpec:
                                 + ", ".join(PERTURBATION_GROUPS), group)
     spec = ValidationSpec(
         groups=tuple(groups_raw),
-        torque_delta_nm=section.number("torque_delta_nm", 2.0, positive=True, maximum=10.0),
-        time_delta_pct=section.number("time_delta_pct", 7.0, positive=True, maximum=30.0),
-        signs=SignRule(section.choice("signs", [s.value for s in SignRule], "random")),
-        repeats=section.integer("repeats", 1, minimum=1, maximum=10),
+        torque_delta_nm=section.number("torque_delta_nm", default.torque_delta_nm,
+                                       positive=True, maximum=10.0),
+        time_delta_pct=section.number("time_delta_pct", default.time_delta_pct, positive=True,
+                                      maximum=30.0),
+        signs=SignRule(section.choice("signs", [s.value for s in SignRule],
+                                      default.signs.value)),
+        repeats=section.integer("repeats", default.repeats, minimum=1, maximum=10),
     )
     section.finish()
     return spec
 
 
 def _safety(section: Section, features: FeatureSpace) -> SafetySpec:
-    limit = section.number("torque_limit_nm", 12.0, positive=True)
+    default = _DEFAULT.safety
+    limit = section.number("torque_limit_nm", default.torque_limit_nm, positive=True)
     if limit > DEVICE_MAX_TORQUE_NM:
         raise section.error("torque_limit_nm", f"expected at most {DEVICE_MAX_TORQUE_NM:g} Nm "
                             "(the device's maximum)", limit)
@@ -309,18 +330,21 @@ def _safety(section: Section, features: FeatureSpace) -> SafetySpec:
         raise section.error("torque_limit_nm", f"expected at least {largest_peak:g} Nm (the "
                             "largest peak torque in features.ranges)", limit)
     spec = SafetySpec(torque_limit_nm=limit,
-                      rate_limit_nm_per_s=section.number("rate_limit_nm_per_s", 200.0,
+                      rate_limit_nm_per_s=section.number("rate_limit_nm_per_s",
+                                                         default.rate_limit_nm_per_s,
                                                          positive=True),
-                      ramp_s=section.number("ramp_s", 0.5, positive=True, maximum=5.0))
+                      ramp_s=section.number("ramp_s", default.ramp_s, positive=True,
+                                            maximum=5.0))
     section.finish()
     return spec
 
 
 def _learning(section: Section) -> LearningSpec:
-    mode = section.choice("mode", ["prefex", "aprel"], "prefex")
+    default = _DEFAULT.learning
+    mode = section.choice("mode", list(LEARNING_MODES), default.mode)
     acquisition = section.choice("acquisition", list(ACQUISITION_NAMES),
                                  "mutual_information" if mode == "aprel"
-                                 else "best_profile_information")
+                                 else default.acquisition)
     beta_raw = section.raw("beta", "infer")
     beta: float | None
     if beta_raw == "infer":
@@ -329,14 +353,16 @@ def _learning(section: Section) -> LearningSpec:
         if isinstance(beta_raw, str):
             raise section.error("beta", "expected a positive number or 'infer'", beta_raw)
         beta = check_number(section, "beta", beta_raw, positive=True)
-    prior = section.interval("beta_prior", [0.5, 20.0])
+    prior = section.interval("beta_prior", list(default.beta_prior))
     if prior[0] <= 0:
         raise section.error("beta_prior", "expected a positive [min, max]", list(prior))
     spec = LearningSpec(
         mode=mode, acquisition=acquisition, beta=beta, beta_prior=prior,
-        equal_delta=section.number("equal_delta", 0.1, minimum=0.0, maximum=5.0),
+        equal_delta=section.number("equal_delta", default.equal_delta, minimum=0.0,
+                                   maximum=5.0),
         exclude_asked=section.boolean("exclude_asked", mode != "aprel"),
-        prior_samples=section.integer("prior_samples", 20000, minimum=100, maximum=1_000_000),
+        prior_samples=section.integer("prior_samples", default.prior_samples, minimum=100,
+                                      maximum=1_000_000),
     )
     section.finish()
     return spec

@@ -17,6 +17,13 @@ p_bar = mean_m p_m and H2(p) = -p log2 p - (1 - p) log2 (1 - p):
   benchmark's seed its regret was 0.067 (0.058): so it is not the default.
 - ``mutual_information``: I(answer; w) in bits, APReL's formula
   (1/S) sum_m sum_r p_mr log2(S p_mr / sum_m' p_m'r) = H2(p_bar) - mean_m H2(p_m).
+- ``expected_alignment``: the expected alignment of the belief's mean direction with the true
+  w after the answer, E_r[cos(mean_r / |mean_r|, w)] = sum_r P(r) |mean_r|
+  = |(1/S) sum_m p_m w_m| + |(1/S) sum_m (1 - p_m) w_m| (the normalized posterior mean is the
+  estimate that maximizes E[cos] under the belief, and E[cos] is then |E[w]|).
+- ``decision_value``: the expected reward of the profile the learner would pick after the
+  answer, E_r[max_i phi_i . mean_r] = sum_r max_i phi_i . (1/S) sum_m p_mr w_m (a one-step
+  knowledge gradient for the final choice, argmax_i phi_i . E[w]).
 - ``volume_removal``: min over the answers of the expected volume removed, 1 - p_bar_r,
   i.e. min(p_bar, 1 - p_bar), maximized (APReL minimizes it: the wrong sign).
 - ``disagreement``: 2 q (1 - q), q the fraction of samples ranking i above j: the chance that
@@ -30,7 +37,7 @@ p_bar = mean_m p_m and H2(p) = -p log2 p - (1 - p) log2 (1 - p):
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -38,10 +45,10 @@ from numpy.typing import NDArray
 
 from ..errors import UsageError
 
-#: Size of the (S, pairs) float32 blocks scores are computed in. Blocks this small are served
-#: from the heap and stay in cache; whole (S, P) arrays (3 MB for the paper's batch) are
-#: mapped fresh by the allocator on each query, and their page faults cost more than the
-#: arithmetic on this machine.
+#: Size of the (pairs, S) float32 blocks scores are computed in. Blocks this small are served
+#: from the heap and stay in cache; whole (P, S) arrays (3 MB for the paper's batch at
+#: S = 1000) are mapped fresh by the allocator on each query, and their page faults cost more
+#: than the arithmetic on this machine.
 BLOCK_BYTES = 256 * 1024
 
 
@@ -50,8 +57,9 @@ class AcquisitionContext:
     """The S equally weighted samples w (S, 6) and beta (S,), the scaled features (N, 6), the
     candidate pairs (P, 2) of profile indices, and the rng of the functions that draw.
 
-    Per-pair quantities are computed for a ``block`` (a slice of the pairs) in float32: scores
-    only rank pairs, and float32 (relative error 1e-7) halves the memory traffic.
+    Per-pair quantities are computed for a ``block`` (a slice of the pairs) in float32 (scores
+    only rank pairs; relative error 1e-7) as (b, S) arrays, one row per pair, so that every
+    sum over the samples runs along contiguous memory.
     """
 
     w: NDArray[np.float64]
@@ -71,57 +79,51 @@ class AcquisitionContext:
         return np.asarray(np.argmax(self.rewards, axis=1))
 
     @cached_property
-    def best_groups(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """(one-hot (B, S) of the samples' best profile, over the B profiles that are best
-        for some sample; the sample count of each (B,))."""
-        return _indicator(self.best_index)
-
-    @cached_property
-    def best_pair_groups(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """As ``best_groups``, with the samples grouped by (best profile, runner-up)."""
+    def runner_up_index(self) -> NDArray[np.int64]:
+        """The second-highest reward's profile per sample (S,)."""
         rewards = self.rewards.copy()
-        samples = np.arange(rewards.shape[0])
-        rewards[samples, self.best_index] = -np.inf
-        runner_up = np.argmax(rewards, axis=1)
-        return _indicator(self.best_index * rewards.shape[1] + runner_up)
+        rewards[np.arange(rewards.shape[0]), self.best_index] = -np.inf
+        return np.asarray(np.argmax(rewards, axis=1))
 
     @cached_property
     def _pair_differences(self) -> NDArray[np.float32]:
-        """phi_i - phi_j per pair, transposed (6, P)."""
+        """phi_i - phi_j per pair (P, 6)."""
         differences = self.features[self.pairs[:, 0]] - self.features[self.pairs[:, 1]]
-        return np.ascontiguousarray(differences.T, dtype=np.float32)
+        return np.ascontiguousarray(differences, dtype=np.float32)
 
     @cached_property
-    def _w32(self) -> NDArray[np.float32]:
+    def _half_beta_w(self) -> NDArray[np.float32]:
+        """(beta_m / 2) w_m, transposed (6, S): its product with a difference is z_m / 2."""
+        return np.ascontiguousarray((0.5 * self.beta[:, None] * self.w).T, dtype=np.float32)
+
+    @cached_property
+    def w32(self) -> NDArray[np.float32]:
+        """The samples (S, 6) in float32."""
         return self.w.astype(np.float32)
 
     def blocks(self) -> list[slice]:
-        """Consecutive slices of the pairs, each about BLOCK_BYTES of (S, pairs) float32."""
-        size = max(16, BLOCK_BYTES // (4 * self.w.shape[0]))
+        """Consecutive slices of the pairs, each about BLOCK_BYTES of (pairs, S) float32."""
+        size = max(8, BLOCK_BYTES // (4 * self.w.shape[0]))
         return [slice(start, start + size) for start in range(0, self.pairs.shape[0], size)]
 
-    def reward_difference(self, block: slice = slice(None)) -> NDArray[np.float32]:
-        """r_mi - r_mj = w_m . (phi_i - phi_j) per sample and pair of ``block`` (S, b)."""
-        return np.asarray(self._w32 @ self._pair_differences[:, block])
+    def half_logit(self, block: slice = slice(None)) -> NDArray[np.float32]:
+        """z / 2 = beta_m (r_mi - r_mj) / 2 per pair of ``block`` and sample (b, S); its sign
+        is the sign of the reward difference (beta > 0)."""
+        return np.asarray(self._pair_differences[block] @ self._half_beta_w)
+
+    def tanh_half_logit(self, block: slice = slice(None)) -> NDArray[np.float32]:
+        """tanh(z / 2) = 2 p_m - 1 (b, S), p_m = P(A | w_m, beta_m) = sigmoid(z): the
+        probabilities' affine image, so sums over samples need no pass to rescale them
+        (tanh is several times faster than scipy's expit here)."""
+        values = self.half_logit(block)
+        return np.tanh(values, out=values)
 
     def probability_a(self, block: slice = slice(None)) -> NDArray[np.float32]:
-        """p_m = P(A | w_m, beta_m) = sigmoid(z) = (1 + tanh(z / 2)) / 2 per sample and pair
-        of ``block`` (S, b), z = beta_m (r_mi - r_mj); tanh is several times faster than
-        scipy's expit here."""
-        probability = self.reward_difference(block)
-        probability *= (0.5 * self.beta).astype(np.float32)[:, None]
-        np.tanh(probability, out=probability)
+        """p_m = P(A | w_m, beta_m) = (1 + tanh(z / 2)) / 2 per pair and sample (b, S)."""
+        probability = self.tanh_half_logit(block)
         probability *= 0.5
         probability += 0.5
         return probability
-
-
-def _indicator(labels: NDArray[np.int64]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-    """(one-hot (G, S) of each sample's label, over the G labels present; counts (G,))."""
-    groups, members = np.unique(labels, return_inverse=True)
-    indicator = np.zeros((len(groups), labels.shape[0]), dtype=np.float32)
-    indicator[members, np.arange(labels.shape[0])] = 1.0
-    return indicator, indicator.sum(axis=1)
 
 
 AcquisitionFunction = Callable[[AcquisitionContext], NDArray[np.float64]]
@@ -142,41 +144,80 @@ def _by_block(context: AcquisitionContext,
     return np.concatenate(parts).astype(np.float64) if parts else np.zeros(0)
 
 
-def _group_information(context: AcquisitionContext, indicator: NDArray[np.float32],
-                       counts: NDArray[np.float32]) -> NDArray[np.float64]:
-    """I(answer; g) in bits (P,), g the group of ``indicator`` (G, S) with ``counts`` (G,):
-    H2(p_bar) - sum_g P(g) H2(p_bar_g)."""
+def _group_information(context: AcquisitionContext,
+                       labels: NDArray[np.int64]) -> NDArray[np.float64]:
+    """I(answer; g) in bits (P,), g = ``labels`` (S,) the group of each sample:
+    H2(p_bar) - sum_g P(g) H2(p_bar_g).
+
+    The samples are put in group order first, so the per-group sums are contiguous slices of
+    each row (np.add.reduceat, O(S) per pair) rather than a (G, S) indicator product, and
+    p_bar = sum_g P(g) p_bar_g."""
+    order = np.argsort(labels, kind="stable")
+    grouped = replace(context, w=context.w[order], beta=context.beta[order])
+    sorted_labels = labels[order]
+    starts = np.flatnonzero(np.r_[True, sorted_labels[1:] != sorted_labels[:-1]])
+    counts = np.diff(np.r_[starts, len(labels)]).astype(np.float32)
     share = counts / counts.sum()
 
     def score(block: slice) -> NDArray[np.floating]:
-        probability = context.probability_a(block)
-        group_mean = (indicator @ probability) / counts[:, None]
-        return np.asarray(binary_entropy_bits(probability.mean(axis=0))
-                          - share @ binary_entropy_bits(group_mean))
+        group_mean = np.add.reduceat(grouped.tanh_half_logit(block), starts, axis=1)
+        group_mean /= 2.0 * counts
+        group_mean += 0.5
+        return np.asarray(binary_entropy_bits(group_mean @ share)
+                          - binary_entropy_bits(group_mean) @ share)
 
-    return _by_block(context, score)
+    return _by_block(grouped, score)
 
 
 def best_profile_information(context: AcquisitionContext) -> NDArray[np.float64]:
-    return _group_information(context, *context.best_groups)
+    return _group_information(context, context.best_index)
 
 
 def best_pair_information(context: AcquisitionContext) -> NDArray[np.float64]:
-    return _group_information(context, *context.best_pair_groups)
+    return _group_information(context, context.best_index * context.features.shape[0]
+                              + context.runner_up_index)
 
 
 def mutual_information(context: AcquisitionContext) -> NDArray[np.float64]:
     def score(block: slice) -> NDArray[np.floating]:
         probability = context.probability_a(block)
-        return np.asarray(binary_entropy_bits(probability.mean(axis=0))
-                          - binary_entropy_bits(probability).mean(axis=0))
+        return np.asarray(binary_entropy_bits(probability.mean(axis=1))
+                          - binary_entropy_bits(probability).mean(axis=1))
+
+    return _by_block(context, score)
+
+
+def _answer_moments(context: AcquisitionContext, block: slice
+                    ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """P(r) E[w | r] = (1/S) sum_m p_mr w_m for r = A, B and each pair of ``block``: (b, 6)
+    each, from p_m = (1 + t_m) / 2, t = tanh(z / 2)."""
+    count = np.float32(context.w.shape[0])
+    half_mean = 0.5 * context.w32.mean(axis=0)
+    half_moment = (context.tanh_half_logit(block) @ context.w32) / (2.0 * count)
+    return half_mean + half_moment, half_mean - half_moment
+
+
+def expected_alignment(context: AcquisitionContext) -> NDArray[np.float64]:
+    def score(block: slice) -> NDArray[np.floating]:
+        moment_a, moment_b = _answer_moments(context, block)
+        return np.asarray(np.linalg.norm(moment_a, axis=1) + np.linalg.norm(moment_b, axis=1))
+
+    return _by_block(context, score)
+
+
+def decision_value(context: AcquisitionContext) -> NDArray[np.float64]:
+    features = context.features.T.astype(np.float32)
+
+    def score(block: slice) -> NDArray[np.floating]:
+        moment_a, moment_b = _answer_moments(context, block)
+        return np.asarray((moment_a @ features).max(axis=1) + (moment_b @ features).max(axis=1))
 
     return _by_block(context, score)
 
 
 def volume_removal(context: AcquisitionContext) -> NDArray[np.float64]:
     def score(block: slice) -> NDArray[np.floating]:
-        marginal = context.probability_a(block).mean(axis=0)
+        marginal = 0.5 + 0.5 * context.tanh_half_logit(block).mean(axis=1)
         return np.asarray(np.minimum(marginal, 1.0 - marginal))
 
     return _by_block(context, score)
@@ -184,7 +225,7 @@ def volume_removal(context: AcquisitionContext) -> NDArray[np.float64]:
 
 def disagreement(context: AcquisitionContext) -> NDArray[np.float64]:
     def score(block: slice) -> NDArray[np.floating]:
-        above = np.mean(context.reward_difference(block) > 0.0, axis=0)
+        above = np.mean(context.half_logit(block) > 0.0, axis=1)
         return np.asarray(2.0 * above * (1.0 - above))
 
     return _by_block(context, score)
@@ -209,6 +250,8 @@ ACQUISITIONS: dict[str, AcquisitionFunction] = {
     "disagreement": disagreement,
     "random": random,
     "best_pair_information": best_pair_information,
+    "expected_alignment": expected_alignment,
+    "decision_value": decision_value,
 }
 ACQUISITION_NAMES: tuple[str, ...] = tuple(ACQUISITIONS)
 

@@ -14,7 +14,9 @@ from prefex_cli.learning.acquisition import (
     AcquisitionContext,
     best_pair_information,
     best_profile_information,
+    decision_value,
     disagreement,
+    expected_alignment,
     get_acquisition,
     mutual_information,
     thompson,
@@ -108,6 +110,49 @@ def test_best_pair_information_lies_between_best_profile_and_mutual_information(
     assert np.all(pair_information <= mutual_information(context) + TOLERANCE)
 
 
+def _posterior_means(context: AcquisitionContext, pair: tuple[int, int]
+                     ) -> list[tuple[float, list[float]]]:
+    """[(P(r), E[w | r]) for r = A, B], by Bayes' rule on the equally weighted samples."""
+    p = _answer_probabilities(context, pair)
+    out = []
+    for r in range(2):
+        p_answer = sum(row[r] for row in p) / len(p)
+        mean = [sum(row[r] * float(w[d]) for row, w in zip(p, context.w, strict=True))
+                / len(p) / p_answer for d in range(6)]
+        out.append((p_answer, mean))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_expected_alignment_is_the_expected_norm_of_the_posterior_mean(seed: int) -> None:
+    context = _case(seed, samples=9)
+    got = expected_alignment(context)
+    for index, pair in enumerate(map(tuple, context.pairs)):
+        expected = sum(p_answer * math.sqrt(sum(v * v for v in mean))
+                       for p_answer, mean in _posterior_means(context, pair))
+        assert got[index] == pytest.approx(expected, abs=TOLERANCE)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_decision_value_is_the_expected_reward_of_the_next_choice(seed: int) -> None:
+    context = _case(seed, samples=9)
+    got = decision_value(context)
+    for index, pair in enumerate(map(tuple, context.pairs)):
+        expected = sum(p_answer * max(sum(m * float(f) for m, f in zip(mean, phi, strict=True))
+                                      for phi in context.features)
+                       for p_answer, mean in _posterior_means(context, pair))
+        assert got[index] == pytest.approx(expected, abs=TOLERANCE)
+
+
+def test_decision_value_and_alignment_never_fall_below_not_asking() -> None:
+    """Information never hurts in expectation: both scores are at least their value under
+    the current belief (Jensen: the norm and the max are convex)."""
+    context = _case(5, samples=60, profiles=8)
+    mean = context.w.mean(axis=0)
+    assert np.all(expected_alignment(context) >= np.linalg.norm(mean) - TOLERANCE)
+    assert np.all(decision_value(context) >= np.max(context.features @ mean) - TOLERANCE)
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_volume_removal_maximizes_the_smaller_removed_volume(seed: int) -> None:
     context = _case(seed)
@@ -117,7 +162,7 @@ def test_volume_removal_maximizes_the_smaller_removed_volume(seed: int) -> None:
         expected = min(1 - sum(row[r] for row in p) / len(p) for r in range(2))
         assert got[index] == pytest.approx(expected, abs=TOLERANCE)
     # the right sign: the pair with a 50/50 expected answer scores highest
-    marginal = context.probability_a().mean(axis=0)
+    marginal = context.probability_a().mean(axis=1)
     assert int(np.argmax(got)) == int(np.argmin(np.abs(marginal - 0.5)))
 
 
@@ -150,7 +195,8 @@ def test_thompson_pairs_the_best_profiles_of_two_draws() -> None:
 def test_registry_names_and_unknown_name() -> None:
     assert ACQUISITION_NAMES == ("best_profile_information", "mutual_information",
                                  "volume_removal", "thompson", "disagreement", "random",
-                                 "best_pair_information")
+                                 "best_pair_information", "expected_alignment",
+                                 "decision_value")
     for name in ACQUISITION_NAMES:
         scores = get_acquisition(name)(_case(6))
         assert scores.shape == (10,) and np.all(np.isfinite(scores))
@@ -158,4 +204,5 @@ def test_registry_names_and_unknown_name() -> None:
         get_acquisition("entropy")
     assert str(error.value) == (
         "unknown acquisition 'entropy'; valid: best_profile_information, mutual_information, "
-        "volume_removal, thompson, disagreement, random, best_pair_information")
+        "volume_removal, thompson, disagreement, random, best_pair_information, "
+        "expected_alignment, decision_value")

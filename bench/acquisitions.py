@@ -1,0 +1,100 @@
+"""Acquisition study: each acquisition on the same participants, over several seeds.
+
+One seed's 200 participants carry a standard error of about 0.015 on the median alignment and
+0.035 on top-1, so comparing acquisitions (or stating a learner's figures) on one seed mixes
+the method with the luck of that seed. This runs every acquisition named on every seed (the
+same batches, hidden weights and answer noise for all, see prefex_cli/simulate.py), at true
+beta 5 with the model's beta fixed at 5 and inferred, and prints per acquisition the mean over
+the seeds of each seed's figure after the last comparison, with its standard error across
+seeds. Ends with one line of JSON. Choose acquisitions on seeds other than bench/learning.py's
+benchmark seed (0): the defaults here are seeds 21-25.
+
+    python bench/acquisitions.py [--acquisitions a,b,...] [--seeds 21,22,...]
+                                 [--participants N] [--jobs J] [--fixed-only]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import prefex_cli
+from prefex_cli.learning.acquisition import ACQUISITION_NAMES
+from prefex_cli.protocol import load_protocol
+from prefex_cli.simulate import SimulationConfig, simulate
+
+DEFAULT_ACQUISITIONS = ("best_profile_information", "decision_value", "expected_alignment",
+                        "best_pair_information", "mutual_information")
+MEASURES = ("alignment_median", "top1_rate", "regret_mean")
+
+
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(name.strip() for name in text.split(",") if name.strip())
+    unknown = [name for name in names if name not in ACQUISITION_NAMES]
+    if unknown:
+        raise SystemExit(f"unknown acquisition {unknown[0]!r}; valid: "
+                         + ", ".join(ACQUISITION_NAMES))
+    return names
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--acquisitions", type=_names, default=DEFAULT_ACQUISITIONS)
+    parser.add_argument("--seeds", default="21,22,23,24,25")
+    parser.add_argument("--participants", type=int, default=200)
+    parser.add_argument("--comparisons", type=int, default=12)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--fixed-only", action="store_true",
+                        help="only the fixed-beta condition")
+    args = parser.parse_args()
+    seeds = [int(seed) for seed in args.seeds.split(",")]
+    spec = load_protocol(Path(prefex_cli.__file__).parent / "protocols" / "ramella2024.yaml")
+    conditions: tuple[tuple[str, float | None], ...] = (("model beta 5", 5.0),)
+    if not args.fixed_only:
+        conditions += (("beta inferred", None),)
+    started = time.perf_counter()
+    print(f"{args.participants} participants x seeds {seeds}, {args.comparisons} comparisons, "
+          f"true beta 5; mean over seeds (standard error across seeds)\n")
+    print("| acquisition | model | median alignment | top-1 | regret (mean) |")
+    print("|---|---|---|---|---|")
+    results: dict[str, Any] = {}
+    for acquisition in args.acquisitions:
+        results[acquisition] = {}
+        for label, model_beta in conditions:
+            per_seed: dict[str, list[float]] = {measure: [] for measure in MEASURES}
+            for seed in seeds:
+                config = SimulationConfig(protocol=spec, participants=args.participants,
+                                          seed=seed, beta=5.0, model_beta=model_beta,
+                                          acquisition=acquisition,
+                                          comparisons=args.comparisons, jobs=args.jobs)
+                last = simulate(config).per_comparison[-1]
+                for measure in MEASURES:
+                    per_seed[measure].append(getattr(last, measure))
+            summary = {measure: {"mean": round(float(np.mean(values)), 4),
+                                 "se": round(float(np.std(values, ddof=1)
+                                                   / np.sqrt(len(values))), 4)
+                                 if len(values) > 1 else None,
+                                 "per_seed": [round(value, 4) for value in values]}
+                       for measure, values in per_seed.items()}
+            results[acquisition][label] = summary
+            cells = " | ".join(
+                f"{summary[m]['mean']:.3f}" + (f" ({summary[m]['se']:.3f})"
+                                               if summary[m]["se"] is not None else "")
+                for m in MEASURES)
+            print(f"| {acquisition} | {label} | {cells} |", flush=True)
+    print(f"\ntotal {time.perf_counter() - started:.0f} s")
+    print(json.dumps({"participants": args.participants, "seeds": seeds,
+                      "comparisons": args.comparisons, "results": results}))
+
+
+if __name__ == "__main__":
+    main()

@@ -2,14 +2,15 @@
 
 One seed's 200 participants carry a standard error of about 0.015 on the median alignment and
 0.035 on top-1, so comparing acquisitions (or stating a learner's figures) on one seed mixes
-the method with the luck of that seed. This runs every acquisition named on every seed (the
-same batches, hidden weights and answer noise for all, see prefex_cli/simulate.py), at true
-beta 5 with the model's beta fixed at 5 and inferred, and prints per acquisition the mean over
-the seeds of each seed's figure after the last comparison, with its standard error across
-seeds. Ends with one line of JSON. Choose acquisitions on seeds other than bench/learning.py's
-benchmark seed (0): the defaults here are seeds 21-25.
+the method with the luck of that seed. This runs every acquisition (or schedule, see
+prefex_cli/learning/schedule.py) named on every seed (the same batches, hidden weights and
+answer noise for all, see prefex_cli/simulate.py), at true beta 5 with the model's beta fixed
+at 5 and inferred, and prints per acquisition the mean over the seeds of each seed's figure
+after the last comparison, with its standard error across seeds. Ends with one line of JSON.
+Choose acquisitions on seeds other than bench/learning.py's benchmark seed (0): the defaults
+here are seeds 21-25.
 
-    python bench/acquisitions.py [--acquisitions a,b,...] [--seeds 21,22,...]
+    python bench/acquisitions.py [--acquisitions "a; b:4, c; ..."] [--seeds 21,22,...]
                                  [--participants N] [--jobs J] [--fixed-only]
 """
 
@@ -28,27 +29,28 @@ from typing import Any
 import numpy as np
 
 import prefex_cli
-from prefex_cli.learning.acquisition import ACQUISITION_NAMES
+from prefex_cli.errors import UsageError
+from prefex_cli.learning.schedule import FIXED_BETA_SCHEDULE, check_schedule
 from prefex_cli.protocol import load_protocol
 from prefex_cli.simulate import SimulationConfig, simulate
 
-DEFAULT_ACQUISITIONS = ("best_profile_information", "decision_value", "expected_alignment",
-                        "best_pair_information", "mutual_information")
+DEFAULT_ACQUISITIONS = ("best_profile_information", FIXED_BETA_SCHEDULE, "expected_alignment",
+                        "best_pair_information", "decision_value")
 MEASURES = ("alignment_median", "top1_rate", "regret_mean")
 
 
-def _names(text: str) -> tuple[str, ...]:
-    names = tuple(name.strip() for name in text.split(",") if name.strip())
-    unknown = [name for name in names if name not in ACQUISITION_NAMES]
-    if unknown:
-        raise SystemExit(f"unknown acquisition {unknown[0]!r}; valid: "
-                         + ", ".join(ACQUISITION_NAMES))
-    return names
+def _schedules(text: str) -> tuple[str, ...]:
+    """';'-separated acquisition names or schedules (a schedule has commas of its own)."""
+    try:
+        return tuple(check_schedule(part) for part in text.split(";") if part.strip())
+    except UsageError as error:
+        raise SystemExit(f"--acquisitions: {error}") from None
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--acquisitions", type=_names, default=DEFAULT_ACQUISITIONS)
+    parser.add_argument("--acquisitions", type=_schedules, default=DEFAULT_ACQUISITIONS,
+                        help="';'-separated names or schedules")
     parser.add_argument("--seeds", default="21,22,23,24,25")
     parser.add_argument("--participants", type=int, default=200)
     parser.add_argument("--comparisons", type=int, default=12)

@@ -9,7 +9,9 @@ protocol, in four conditions (true beta / the learner's beta):
 - beta 5, model beta 1 (APReL's default beta)
 - beta 1, model beta 1
 
-Methods: ``prefex`` (importance sampling, best_profile_information, no repeats), ``aprel``
+Methods: ``prefex`` (importance sampling, the protocol's acquisition ``auto``: by expected
+alignment for six pairs then best-profile information when beta is fixed, best-profile
+information throughout when it is inferred; no repeats), ``aprel``
 (APReL's chain and mutual information, repeats allowed), ``random`` (prefex's belief, random
 pairs). Prints a table of the shape of aprel.md, then speed: median of update + query time per
 comparison, 40 profiles and 1,000 profiles, each measured in one process (jobs 1), and ends
@@ -101,6 +103,7 @@ def main() -> None:
           "regret q12 (mean) | repeats q12 |")
     print("|---|---|---|---|---|---|")
     done: dict[SimulationConfig, dict[str, float]] = {}
+    schedules: dict[str, str] = {}
     for condition in CONDITIONS:
         results[condition.key] = {}
         for method, (mode, acquisition) in METHODS.items():
@@ -114,9 +117,13 @@ def main() -> None:
                                       mode=mode, jobs=args.jobs)
             if config not in done:
                 done[config] = _figures(simulate(config))
+            if method == "prefex":
+                schedules[condition.label] = config.to_dict()["acquisition"]
             figures = done[config]
             results[condition.key][method] = figures
             print(_row(condition.label, label, figures), flush=True)
+    print("\nprefex's acquisition per condition: "
+          + "; ".join(f"{label}: {schedule}" for label, schedule in schedules.items()))
     speed_participants = (3, 1) if args.quick else (20, 3)
     speed = {}
     for size, count in zip((40, 1000), speed_participants, strict=True):
@@ -136,6 +143,7 @@ def main() -> None:
         if args.comparisons in QUERIES else None,
         "regret_mean": main_row["regret_mean"],
         "top1_rate_inferred": results["beta5_inferred"]["prefex"]["top1_rate"],
+        "prefex_acquisition": schedules,
         "conditions": results,
         "update_query_ms_median_40": round(speed[40], 2),
         "update_query_ms_median_1000": round(speed[1000], 2),

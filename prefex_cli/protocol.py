@@ -13,8 +13,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ProtocolError
+from .errors import ProtocolError, UsageError
 from .learning.acquisition import ACQUISITION_NAMES
+from .learning.schedule import SCHEDULE_STAGES, check_schedule
 from .learning.settings import LEARNING_MODES, LearnerSettings
 from .profiles import (
     DEVICE_MAX_TORQUE_NM,
@@ -342,9 +343,13 @@ def _safety(section: Section, features: FeatureSpace) -> SafetySpec:
 def _learning(section: Section) -> LearningSpec:
     default = _DEFAULT.learning
     mode = section.choice("mode", list(LEARNING_MODES), default.mode)
-    acquisition = section.choice("acquisition", list(ACQUISITION_NAMES),
-                                 "mutual_information" if mode == "aprel"
-                                 else default.acquisition)
+    acquisition_raw = section.raw("acquisition", "mutual_information" if mode == "aprel"
+                                  else default.acquisition)
+    try:
+        acquisition = check_schedule(acquisition_raw)
+    except UsageError:
+        raise section.error("acquisition", "expected one of " + ", ".join(ACQUISITION_NAMES)
+                            + f", auto, or {SCHEDULE_STAGES}", acquisition_raw) from None
     beta_raw = section.raw("beta", "infer")
     beta: float | None
     if beta_raw == "infer":

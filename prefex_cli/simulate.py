@@ -29,9 +29,9 @@ from numpy.typing import NDArray
 from .answers import Answer
 from .batch import generate_batch
 from .errors import UsageError
-from .learning.acquisition import check_acquisition
 from .learning.learner import Learner
 from .learning.sampling import uniform_sphere
+from .learning.schedule import AUTO, check_schedule
 from .learning.settings import LEARNING_MODES, LearnerSettings
 from .profiles import FEATURE_NAMES
 from .protocol import ProtocolSpec
@@ -76,7 +76,7 @@ class SimulationConfig:
             raise UsageError(f"unknown learning mode {self.mode!r}; valid: "
                              + ", ".join(LEARNING_MODES))
         if self.acquisition is not None:
-            check_acquisition(self.acquisition)
+            check_schedule(self.acquisition)
         if self.comparisons is not None and self.comparisons < 1:
             raise UsageError(f"comparisons must be at least 1, got {self.comparisons}")
         if self.batch_size is not None and self.batch_size < 2:
@@ -102,7 +102,7 @@ class SimulationConfig:
         if self.mode == learning.mode:
             default_acquisition, default_exclude = learning.acquisition, learning.exclude_asked
         else:
-            default_acquisition = "mutual_information" if aprel else "best_profile_information"
+            default_acquisition = "mutual_information" if aprel else AUTO
             default_exclude = not aprel
         return LearnerSettings(
             mode=self.mode, acquisition=self.acquisition or default_acquisition,
@@ -116,7 +116,7 @@ class SimulationConfig:
         return {"protocol": self.protocol.name, "participants": self.participants,
                 "seed": self.seed, "beta": self.beta,
                 "model_beta": "infer" if self.model_beta is None else self.model_beta,
-                "acquisition": settings.acquisition, "comparisons": self.comparison_count,
+                "acquisition": settings.schedule, "comparisons": self.comparison_count,
                 "mode": self.mode, "batch_size": self.profile_count,
                 "weights": None if self.weights is None else list(self.weights),
                 "exclude_asked": settings.exclude_asked,

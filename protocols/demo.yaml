@@ -24,6 +24,6 @@ validation:
   repeats: 1
 
 learning:
-  acquisition: best_profile_information
+  acquisition: auto
   beta: infer
   prior_samples: 20000

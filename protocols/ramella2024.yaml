@@ -64,7 +64,7 @@ safety:                      # enforced on the device side as well
 
 learning:
   mode: prefex               # prefex | aprel (APReL's exact settings, for comparison)
-  acquisition: best_profile_information   # how the next pair is chosen
+  acquisition: auto          # how pairs are chosen: auto, a name, or a schedule (README)
   beta: infer                # rationality: a number to fix it, or infer (the prior below)
   beta_prior: [0.5, 20.0]    # log-uniform prior of beta when inferred
   equal_delta: 0.1           # APReL's weak-comparison delta for "about equal" answers

@@ -33,8 +33,10 @@ def simulate_command(
     infer_beta: bool = typer.Option(False, "--infer-beta", help="The learner infers beta "
                                     "(log-uniform prior over the protocol's beta_prior)."),
     acquisition: str | None = typer.Option(None, "--acquisition", "-a", help="How pairs are "
-                                           "chosen (default: the protocol's; in aprel mode "
-                                           "mutual_information)."),
+                                           "chosen: an acquisition, auto, or a schedule such "
+                                           "as 'expected_alignment:6, "
+                                           "best_profile_information' (default: the "
+                                           "protocol's; in aprel mode mutual_information)."),
     comparisons: int | None = typer.Option(None, "--comparisons", "-k", min=1,
                                            help="Comparisons per participant (default: the "
                                            "protocol's)."),

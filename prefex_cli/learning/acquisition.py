@@ -10,11 +10,7 @@ p_bar = mean_m p_m and H2(p) = -p log2 p - (1 - p) log2 (1 - p):
   This equals the expected drop of the entropy of P(best), computed exactly on the samples.
 - ``best_pair_information``: I(answer; (b, c)) in bits, the same formula with the samples
   grouped by the ordered pair (best profile b, runner-up c) instead of b alone: between
-  best_profile_information and mutual information (the limit of ever finer groups). On
-  4 x 200 simulated participants at beta 5 (seeds 11-14, 12 answers) it raised the median
-  alignment from 0.834 to 0.854 and top-1 from 0.45 to 0.48 over best_profile_information at
-  about equal regret, but with beta inferred its top-1 fell from 0.47 to 0.44, and on the
-  benchmark's seed its regret was 0.067 (0.058): so it is not the default.
+  best_profile_information and mutual information (the limit of ever finer groups).
 - ``mutual_information``: I(answer; w) in bits, APReL's formula
   (1/S) sum_m sum_r p_mr log2(S p_mr / sum_m' p_m'r) = H2(p_bar) - mean_m H2(p_m).
 - ``expected_alignment``: the expected alignment of the belief's mean direction with the true
@@ -32,6 +28,9 @@ p_bar = mean_m p_m and H2(p) = -p log2 p - (1 - p) log2 (1 - p):
   whose argmax pairs the best profile under m1 with the best under m2 (or the runner-up under
   one of them when both agree).
 - ``random``: a uniform random score.
+
+How they compare on simulated participants, and the schedules that combine them (the default
+asks by expected alignment first when beta is fixed): schedule.py.
 """
 
 from __future__ import annotations

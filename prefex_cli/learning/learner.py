@@ -30,6 +30,7 @@ from .belief import ParticleBelief
 from .likelihood import answer_code, require_equal_delta
 from .pairs import candidate_pairs
 from .result import LearningResult
+from .schedule import AcquisitionSchedule
 from .settings import LearnerSettings
 from .streams import Purpose, RandomStreams
 from .summary import BeliefSummary, mean_direction, summarize
@@ -73,7 +74,7 @@ class Learner:
         self.features = features
         self.settings = settings
         self.streams = RandomStreams(settings.seed)
-        self.acquisition = get_acquisition(settings.acquisition)
+        self.schedule = AcquisitionSchedule.parse(settings.schedule)
         self.belief: Belief = _make_belief(settings, self.streams, features.shape[1])
         self._history: list[tuple[int, int, Answer]] = []
         self._query: tuple[int, tuple[int, int]] | None = None
@@ -118,7 +119,7 @@ class Learner:
                                 ((i, j) for i, j, _ in self._history),
                                 self.settings.exclude_asked, rng, self.settings.pair_limits)
         context = AcquisitionContext(w, beta, self.features, pairs, rng)
-        scores = self.acquisition(context)
+        scores = get_acquisition(self.schedule.name_at(step))(context)
         first, second = (int(v) for v in pairs[int(np.argmax(scores))])
         if self.settings.shuffle_order and rng.random() < 0.5:
             first, second = second, first

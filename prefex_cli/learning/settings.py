@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError
-from .acquisition import check_acquisition
 from .pairs import PairLimits
+from .schedule import AUTO, check_schedule, resolve_schedule
 
 if TYPE_CHECKING:
     from ..protocol import LearningSpec
@@ -21,7 +21,9 @@ class LearnerSettings:
     """The learner's configuration (a protocol's ``learning`` section plus a seed).
 
     mode: ``prefex`` (importance sampling with resample-move, belief.py) or ``aprel``
-    (APReL's chain, aprel.py). beta: fixed rationality, or None to infer it with a log-uniform
+    (APReL's chain, aprel.py). acquisition: an acquisition schedule (schedule.py), or ``auto``
+    for the one measured best for how beta is treated; ``schedule`` is the resolved one.
+    beta: fixed rationality, or None to infer it with a log-uniform
     prior over ``beta_prior``. equal_delta: the weak-comparison delta of "about equal" answers.
     exclude_asked: never ask a pair twice (while another is left). prior_samples: the number
     of particles M. scoring_samples: S, the equally weighted particles queries are scored on.
@@ -31,7 +33,7 @@ class LearnerSettings:
     """
 
     mode: str = "prefex"
-    acquisition: str = "best_profile_information"
+    acquisition: str = AUTO
     beta: float | None = None
     beta_prior: tuple[float, float] = (0.5, 20.0)
     equal_delta: float = 0.1
@@ -48,7 +50,7 @@ class LearnerSettings:
         if self.mode not in LEARNING_MODES:
             raise UsageError(f"unknown learning mode {self.mode!r}; valid: "
                              + ", ".join(LEARNING_MODES))
-        check_acquisition(self.acquisition)
+        check_schedule(self.acquisition)
         if self.beta is not None and not (math.isfinite(self.beta) and self.beta > 0):
             raise UsageError(f"beta must be a positive number, got {self.beta:g}")
         low, high = self.beta_prior
@@ -67,6 +69,11 @@ class LearnerSettings:
         if not 0 < self.resample_threshold <= 1:
             raise UsageError("resample_threshold must be in (0, 1], got "
                              f"{self.resample_threshold:g}")
+
+    @property
+    def schedule(self) -> str:
+        """The acquisition schedule queries use, ``auto`` resolved."""
+        return resolve_schedule(self.acquisition, self.beta is None, self.mode == "aprel")
 
     @classmethod
     def from_spec(cls, learning: LearningSpec, seed: int) -> LearnerSettings:

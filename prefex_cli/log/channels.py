@@ -238,6 +238,7 @@ METADATA_SCHEMA = _object(
      "seeds": _free("batch, learner, participant, walker, validation"),
      "exo": _free("kind (sim or tcp), address, device"),
      "participant": _free("kind, beta, weights, seed"),
+     "learner": _free("schedule: the acquisition schedule the queries used, auto resolved"),
      "clock": {"type": "string", "enum": ["virtual", "real"]},
      "origin_ns": _integer("host time at session time 0, ns"),
      "segment": _free("index, resumed_from, replayed_answers")},

@@ -22,6 +22,7 @@ from ..answers import Participant
 from ..batch import Batch
 from ..errors import UsageError
 from ..exo.base import Acquisition, Exoskeleton
+from ..learning.settings import LearnerSettings
 from ..participants import IdealParticipant, PowerParticipant, make_participant
 from ..profiles import FEATURE_NAMES
 from ..protocol import ProtocolSpec
@@ -200,6 +201,8 @@ def session_metadata(settings: SessionSettings, kind: str, batch: Batch, seeds: 
                 "address": None if settings.exo.simulated else settings.exo.address,
                 "device": asdict(exo.info)},
         "participant": participant,
+        "learner": {"schedule": LearnerSettings.from_spec(settings.protocol.learning,
+                                                          0).schedule},
         "clock": "virtual" if clock.is_virtual else "real",
         "origin_ns": origin_ns,
         "segment": {"index": 0, "resumed_from": None, "replayed_answers": 0},

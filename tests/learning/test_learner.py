@@ -95,7 +95,8 @@ def test_from_protocol_scales_the_batch_and_takes_the_learning_section() -> None
     batch = generate_batch(SPEC.features, 12, 4)
     learner = Learner.from_protocol(SPEC, batch, seed=8)
     assert learner.settings.seed == 8 and learner.settings.beta is None
-    assert learner.settings.acquisition == "best_profile_information"
+    assert learner.settings.acquisition == "auto"
+    assert learner.settings.schedule == "best_profile_information"
     assert np.all((learner.features >= 0) & (learner.features <= 1))
     learner.record(*learner.next_query(), Answer.EQUAL)
     assert learner.result().history[0][2] is Answer.EQUAL

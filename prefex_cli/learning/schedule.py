@@ -27,7 +27,11 @@ On 5 x 200 simulated participants at true beta 5 (``python bench/acquisitions.py
 | expected_alignment:8, best_profile_information | 0.493 / 0.853 / 0.061 | |
 
 A seed's 200 participants carry a standard error of about 0.035 on top-1 and 0.015 on the
-median alignment; over five seeds, about 0.015 and 0.006.
+median alignment; over five seeds, about 0.015 and 0.006. Checked on five fresh seeds (31-35,
+model beta 5): best_profile_information 0.489 / 0.841 / 0.060, the ``auto`` schedule
+0.487 / 0.849 / 0.067, ``expected_alignment:8, ...`` 0.451 / 0.853 / 0.069. Over all ten seeds,
+``expected_alignment:6, best_pair_information`` gave 0.470 / 0.859 / 0.070: more alignment
+again, for more regret.
 """
 
 from __future__ import annotations

@@ -11,7 +11,9 @@ Choose acquisitions on seeds other than bench/learning.py's benchmark seed (0): 
 here are seeds 21-25.
 
     python bench/acquisitions.py [--acquisitions "a; b:4, c; ..."] [--seeds 21,22,...]
-                                 [--participants N] [--jobs J] [--fixed-only]
+                                 [--participants N] [--jobs J] [--fixed-only] [--quick]
+
+``--quick``: 8 participants on seeds 21 and 22, the auto schedule only (about 10 s).
 """
 
 from __future__ import annotations
@@ -23,12 +25,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import argparse
 import json
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-import prefex_cli
+from prefex_cli.cli.common import default_protocol_path
 from prefex_cli.errors import UsageError
 from prefex_cli.learning.schedule import FIXED_BETA_SCHEDULE, check_schedule
 from prefex_cli.protocol import load_protocol
@@ -57,9 +58,13 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--fixed-only", action="store_true",
                         help="only the fixed-beta condition")
+    parser.add_argument("--quick", action="store_true",
+                        help="8 participants, seeds 21 and 22, the auto schedule only")
     args = parser.parse_args()
+    if args.quick:
+        args.participants, args.seeds, args.acquisitions = 8, "21,22", ("auto",)
     seeds = [int(seed) for seed in args.seeds.split(",")]
-    spec = load_protocol(Path(prefex_cli.__file__).parent / "protocols" / "ramella2024.yaml")
+    spec = load_protocol(default_protocol_path())
     conditions: tuple[tuple[str, float | None], ...] = (("model beta 5", 5.0),)
     if not args.fixed_only:
         conditions += (("beta inferred", None),)

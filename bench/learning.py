@@ -32,12 +32,11 @@ import argparse
 import json
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-import prefex_cli
+from prefex_cli.cli.common import default_protocol_path
 from prefex_cli.learning.aprel import APREL_DEFAULT_BETA
 from prefex_cli.protocol import load_protocol
 from prefex_cli.simulate import SimulationConfig, SimulationReport, simulate
@@ -92,7 +91,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     participants = args.participants or (8 if args.quick else 200)
-    spec = load_protocol(Path(prefex_cli.__file__).parent / "protocols" / "ramella2024.yaml")
+    spec = load_protocol(default_protocol_path())
     started = time.perf_counter()
     results: dict[str, Any] = {}
     print(f"{participants} participants, {args.comparisons} comparisons, seed {args.seed}, "

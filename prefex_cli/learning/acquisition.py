@@ -100,6 +100,11 @@ class AcquisitionContext:
         """The samples (S, 6) in float32."""
         return self.w.astype(np.float32)
 
+    @cached_property
+    def half_mean_w32(self) -> NDArray[np.float32]:
+        """E[w] / 2 over the samples (6,), float32."""
+        return np.asarray(0.5 * self.w32.mean(axis=0))
+
     def blocks(self) -> list[slice]:
         """Consecutive slices of the pairs, each about BLOCK_BYTES of (pairs, S) float32."""
         size = max(8, BLOCK_BYTES // (4 * self.w.shape[0]))
@@ -191,9 +196,8 @@ def _answer_moments(context: AcquisitionContext, block: slice
     """P(r) E[w | r] = (1/S) sum_m p_mr w_m for r = A, B and each pair of ``block``: (b, 6)
     each, from p_m = (1 + t_m) / 2, t = tanh(z / 2)."""
     count = np.float32(context.w.shape[0])
-    half_mean = 0.5 * context.w32.mean(axis=0)
     half_moment = (context.tanh_half_logit(block) @ context.w32) / (2.0 * count)
-    return half_mean + half_moment, half_mean - half_moment
+    return context.half_mean_w32 + half_moment, context.half_mean_w32 - half_moment
 
 
 def expected_alignment(context: AcquisitionContext) -> NDArray[np.float64]:

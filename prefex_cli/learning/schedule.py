@@ -102,8 +102,9 @@ def check_schedule(text: str) -> str:
 def resolve_schedule(text: str, beta_inferred: bool, aprel: bool = False) -> str:
     """The schedule ``text`` names: ``auto`` resolved (APReL's mutual information in aprel
     mode, else by whether beta is inferred), any other schedule unchanged."""
-    if check_schedule(text) != AUTO:
-        return text
+    checked = check_schedule(text)
+    if checked != AUTO:
+        return checked
     if aprel:
         return APREL_SCHEDULE
     return INFERRED_BETA_SCHEDULE if beta_inferred else FIXED_BETA_SCHEDULE

@@ -82,13 +82,15 @@ BAD = [
     ("learning:\n  acquisition: guess\n",
      "learning.acquisition: expected one of best_profile_information, mutual_information, "
      "volume_removal, thompson, disagreement, random, best_pair_information, "
-     "expected_alignment, decision_value, auto, or stages name:queries then a last name (e.g. "
-     "'expected_alignment:6, best_profile_information'), got 'guess'"),
+     "expected_alignment, decision_value, expected_alignment_lookahead, auto, or stages "
+     "name:queries then a last name (e.g. 'expected_alignment:6, best_profile_information'), "
+     "got 'guess'"),
     ("learning:\n  acquisition: 'expected_alignment:0, random'\n",
      "learning.acquisition: expected one of best_profile_information, mutual_information, "
      "volume_removal, thompson, disagreement, random, best_pair_information, "
-     "expected_alignment, decision_value, auto, or stages name:queries then a last name (e.g. "
-     "'expected_alignment:6, best_profile_information'), got 'expected_alignment:0, random'"),
+     "expected_alignment, decision_value, expected_alignment_lookahead, auto, or stages "
+     "name:queries then a last name (e.g. 'expected_alignment:6, best_profile_information'), "
+     "got 'expected_alignment:0, random'"),
     ("learning:\n  beta: -1\n", "learning.beta: expected a positive number, got -1"),
     ("learning:\n  beta: sometimes\n",
      "learning.beta: expected a positive number or 'infer', got 'sometimes'"),

@@ -17,6 +17,13 @@ p_bar = mean_m p_m and H2(p) = -p log2 p - (1 - p) log2 (1 - p):
   w after the answer, E_r[cos(mean_r / |mean_r|, w)] = sum_r P(r) |mean_r|
   = |(1/S) sum_m p_m w_m| + |(1/S) sum_m (1 - p_m) w_m| (the normalized posterior mean is the
   estimate that maximizes E[cos] under the belief, and E[cos] is then |E[w]|).
+- ``expected_alignment_lookahead``: the expected alignment after this pair and the best pair
+  after it, planned for each answer: sum_r1 max_q2 sum_r2 |(1/S) sum_m p_m,r1 p_m,q2,r2 w_m|
+  (q2 never the same pair), for the LOOKAHEAD_CANDIDATES first pairs of highest one-step
+  expected alignment. The others keep their one-step value, a lower bound of their two-step
+  value (a second answer never lowers the expected norm), so the argmax is a planned pair.
+  The greedy rule asks the pair best if it were the last; this one, the pair that sets up the
+  best next one. Cost: one (P, S) x (S, 12 K) product.
 - ``decision_value``: the expected reward of the profile the learner would pick after the
   answer, E_r[max_i phi_i . mean_r] = sum_r max_i phi_i . (1/S) sum_m p_mr w_m (a one-step
   knowledge gradient for the final choice, argmax_i phi_i . E[w]).
@@ -49,6 +56,10 @@ from ..errors import UsageError
 #: S = 1000) are mapped fresh by the allocator on each query, and their page faults cost more
 #: than the arithmetic on this machine.
 BLOCK_BYTES = 256 * 1024
+
+#: expected_alignment_lookahead plans two steps for this many first pairs, those of highest
+#: one-step expected alignment.
+LOOKAHEAD_CANDIDATES = 24
 
 
 @dataclass(frozen=True)
@@ -143,7 +154,7 @@ def binary_entropy_bits(p: NDArray[np.floating]) -> NDArray[np.floating]:
 
 def _by_block(context: AcquisitionContext,
               score: Callable[[slice], NDArray[np.floating]]) -> NDArray[np.float64]:
-    """``score(block)`` for every block of pairs, concatenated (P,), in float64."""
+    """``score(block)`` for every block of pairs, concatenated (P, ...), in float64."""
     parts = [score(block) for block in context.blocks()]
     return np.concatenate(parts).astype(np.float64) if parts else np.zeros(0)
 
@@ -208,6 +219,31 @@ def expected_alignment(context: AcquisitionContext) -> NDArray[np.float64]:
     return _by_block(context, score)
 
 
+def expected_alignment_lookahead(context: AcquisitionContext) -> NDArray[np.float64]:
+    scores = expected_alignment(context)
+    if len(scores) < 2:
+        return scores
+    candidates = np.argsort(-scores, kind="stable")[:LOOKAHEAD_CANDIDATES]
+    count = np.float32(context.w.shape[0])
+    tanh = replace(context, pairs=context.pairs[candidates]).tanh_half_logit()  # (K, S)
+    # u: (S, 2K), column 2k is P(A | w_m) of candidate k, column 2k + 1 is P(B | w_m)
+    u = np.stack([0.5 + 0.5 * tanh, 0.5 - 0.5 * tanh], axis=1).reshape(-1, tanh.shape[1]).T
+    half_mean = (u.T @ context.w32) / (2.0 * count)  # (2K, 6): P(r1) E[w | r1] / 2
+    weighted = (u[:, :, None] * context.w32[:, None, :]).reshape(u.shape[0], -1)
+
+    def second_step(block: slice) -> NDArray[np.floating]:
+        half_moment = (context.tanh_half_logit(block) @ weighted).reshape(
+            -1, u.shape[1], 6) / (2.0 * count)
+        return np.asarray(np.linalg.norm(half_mean + half_moment, axis=2)
+                          + np.linalg.norm(half_mean - half_moment, axis=2))
+
+    values = _by_block(context, second_step)  # (P, 2K): sum_r2 P(r1, r2) |E[w | r1, r2]|
+    columns = np.arange(2 * len(candidates))
+    values[candidates[columns // 2], columns] = -np.inf  # the same pair twice is not a plan
+    scores[candidates] = values.max(axis=0).reshape(-1, 2).sum(axis=1)
+    return scores
+
+
 def decision_value(context: AcquisitionContext) -> NDArray[np.float64]:
     features = context.features.T.astype(np.float32)
 
@@ -255,6 +291,7 @@ ACQUISITIONS: dict[str, AcquisitionFunction] = {
     "best_pair_information": best_pair_information,
     "expected_alignment": expected_alignment,
     "decision_value": decision_value,
+    "expected_alignment_lookahead": expected_alignment_lookahead,
 }
 ACQUISITION_NAMES: tuple[str, ...] = tuple(ACQUISITIONS)
 
@@ -268,3 +305,5 @@ def check_acquisition(name: str) -> str:
 
 def get_acquisition(name: str) -> AcquisitionFunction:
     return ACQUISITIONS[check_acquisition(name)]
+
+

@@ -11,12 +11,14 @@ import pytest
 from prefex_cli.errors import UsageError
 from prefex_cli.learning.acquisition import (
     ACQUISITION_NAMES,
+    LOOKAHEAD_CANDIDATES,
     AcquisitionContext,
     best_pair_information,
     best_profile_information,
     decision_value,
     disagreement,
     expected_alignment,
+    expected_alignment_lookahead,
     get_acquisition,
     mutual_information,
     thompson,
@@ -133,6 +135,49 @@ def test_expected_alignment_is_the_expected_norm_of_the_posterior_mean(seed: int
         assert got[index] == pytest.approx(expected, abs=TOLERANCE)
 
 
+def _two_step_alignment(context: AcquisitionContext, first: tuple[int, int],
+                        second: tuple[int, int]) -> list[float]:
+    """[sum_r2 P(r1, r2) |E[w | r1, r2]| for r1 = A, B], by Bayes' rule on the samples."""
+    p_first = _answer_probabilities(context, first)
+    p_second = _answer_probabilities(context, second)
+    values = []
+    for r1 in range(2):
+        total = 0.0
+        for r2 in range(2):
+            joint = [a[r1] * b[r2] for a, b in zip(p_first, p_second, strict=True)]
+            moment = [sum(q * float(w[d]) for q, w in zip(joint, context.w, strict=True))
+                      / len(joint) for d in range(6)]
+            total += math.sqrt(sum(v * v for v in moment))
+        values.append(total)
+    return values
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_expected_alignment_lookahead_plans_the_best_second_pair_per_answer(seed: int) -> None:
+    context = _case(seed, samples=9)
+    got = expected_alignment_lookahead(context)
+    pairs = [tuple(int(v) for v in pair) for pair in context.pairs]
+    for index, first in enumerate(pairs):
+        plans = [_two_step_alignment(context, first, second) for second in pairs
+                 if second != first]
+        expected = max(plan[0] for plan in plans) + max(plan[1] for plan in plans)
+        assert got[index] == pytest.approx(expected, abs=TOLERANCE)
+
+
+def test_expected_alignment_lookahead_plans_only_the_top_pairs_and_never_loses() -> None:
+    """Beyond LOOKAHEAD_CANDIDATES pairs, the others keep their one-step value; a planned
+    pair's value is never below its one-step value, so the argmax is always a planned pair."""
+    context = _case(7, samples=40, profiles=10)
+    one_step = expected_alignment(context)
+    two_step = expected_alignment_lookahead(context)
+    planned = np.argsort(-one_step, kind="stable")[:LOOKAHEAD_CANDIDATES]
+    others = np.setdiff1d(np.arange(len(one_step)), planned)
+    assert len(others) == 45 - LOOKAHEAD_CANDIDATES
+    np.testing.assert_array_equal(two_step[others], one_step[others])
+    assert np.all(two_step[planned] >= one_step[planned] - TOLERANCE)
+    assert int(np.argmax(two_step)) in planned
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_decision_value_is_the_expected_reward_of_the_next_choice(seed: int) -> None:
     context = _case(seed, samples=9)
@@ -196,7 +241,7 @@ def test_registry_names_and_unknown_name() -> None:
     assert ACQUISITION_NAMES == ("best_profile_information", "mutual_information",
                                  "volume_removal", "thompson", "disagreement", "random",
                                  "best_pair_information", "expected_alignment",
-                                 "decision_value")
+                                 "decision_value", "expected_alignment_lookahead")
     for name in ACQUISITION_NAMES:
         scores = get_acquisition(name)(_case(6))
         assert scores.shape == (10,) and np.all(np.isfinite(scores))
@@ -205,4 +250,4 @@ def test_registry_names_and_unknown_name() -> None:
     assert str(error.value) == (
         "unknown acquisition 'entropy'; valid: best_profile_information, mutual_information, "
         "volume_removal, thompson, disagreement, random, best_pair_information, "
-        "expected_alignment, decision_value")
+        "expected_alignment, decision_value, expected_alignment_lookahead")

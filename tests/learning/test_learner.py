@@ -115,7 +115,8 @@ def test_a_pair_asked_again_once_every_pair_is_used() -> None:
 @pytest.mark.parametrize("settings, message", [
     (dict(acquisition="entropy"), "unknown acquisition 'entropy'; valid: "
      "best_profile_information, mutual_information, volume_removal, thompson, disagreement, "
-     "random, best_pair_information, expected_alignment, decision_value"),
+     "random, best_pair_information, expected_alignment, decision_value, "
+     "expected_alignment_lookahead"),
     (dict(beta=0.0), "beta must be a positive number, got 0"),
     (dict(beta=-2.0), "beta must be a positive number, got -2"),
     (dict(mode="botorch"), "unknown learning mode 'botorch'; valid: prefex, aprel"),

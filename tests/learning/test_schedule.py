@@ -53,7 +53,8 @@ def test_auto_resolves_by_how_beta_is_treated() -> None:
      "every later query)"),
     ("entropy:3, random", "unknown acquisition 'entropy'; valid: best_profile_information, "
      "mutual_information, volume_removal, thompson, disagreement, random, "
-     "best_pair_information, expected_alignment, decision_value"),
+     "best_pair_information, expected_alignment, decision_value, "
+     "expected_alignment_lookahead"),
     ("", "acquisition: expected a name, auto, or stages name:queries then a last name (e.g. "
      "'expected_alignment:6, best_profile_information'), got ''"),
 ])

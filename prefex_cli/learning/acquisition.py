@@ -230,12 +230,14 @@ def expected_alignment_lookahead(context: AcquisitionContext) -> NDArray[np.floa
     u = np.stack([0.5 + 0.5 * tanh, 0.5 - 0.5 * tanh], axis=1).reshape(-1, tanh.shape[1]).T
     half_mean = (u.T @ context.w32) / (2.0 * count)  # (2K, 6): P(r1) E[w | r1] / 2
     weighted = (u[:, :, None] * context.w32[:, None, :]).reshape(u.shape[0], -1)
+    weighted /= 2.0 * count
 
     def second_step(block: slice) -> NDArray[np.floating]:
-        half_moment = (context.tanh_half_logit(block) @ weighted).reshape(
-            -1, u.shape[1], 6) / (2.0 * count)
-        return np.asarray(np.linalg.norm(half_mean + half_moment, axis=2)
-                          + np.linalg.norm(half_mean - half_moment, axis=2))
+        half_moment = (context.tanh_half_logit(block) @ weighted).reshape(-1, u.shape[1], 6)
+        moment_a = half_mean + half_moment
+        half_moment -= half_mean  # minus the moment of answer B: the same norm
+        return np.asarray(np.sqrt(np.einsum("pcd,pcd->pc", moment_a, moment_a))
+                          + np.sqrt(np.einsum("pcd,pcd->pc", half_moment, half_moment)))
 
     values = _by_block(context, second_step)  # (P, 2K): sum_r2 P(r1, r2) |E[w | r1, r2]|
     columns = np.arange(2 * len(candidates))

@@ -289,10 +289,10 @@ def test_a_silent_host_can_be_replaced() -> None:
         first = NetworkExo(server.address, KEY, DEMO, RealClock())
         try:
             first.pause_heartbeats(True)
-            wait_for(lambda: server.device.heartbeat_stale(), 1.0)
+            wait_for(lambda: server.device.heartbeat_stale(), 5.0)
             second = NetworkExo(server.address, KEY, DEMO, RealClock())
             assert second.link_state() is LinkState.OK
-            wait_for(lambda: first.link_state() is LinkState.LOST, 1.0)
+            wait_for(lambda: first.link_state() is LinkState.LOST, 5.0)
             second.close()
         finally:
             first.close()

@@ -36,6 +36,7 @@ from prefex_cli.protocol import load_protocol
 from prefex_cli.simulate import SimulationConfig, simulate
 
 DEFAULT_ACQUISITIONS = ("best_profile_information", FIXED_BETA_SCHEDULE, "expected_alignment",
+                        "expected_alignment_lookahead",
                         "best_pair_information", "decision_value")
 MEASURES = ("alignment_median", "top1_rate", "regret_mean")
 

@@ -9,13 +9,15 @@ protocol, in four conditions (true beta / the learner's beta):
 - beta 5, model beta 1 (APReL's default beta)
 - beta 1, model beta 1
 
-Methods: ``prefex`` (importance sampling, the protocol's acquisition ``auto``: by expected
-alignment for six pairs then best-profile information when beta is fixed, best-profile
-information throughout when it is inferred; no repeats), ``aprel``
+Methods: ``prefex`` (importance sampling, the protocol's acquisition ``auto``: by two-step
+expected alignment for six pairs then best-profile information when beta is fixed,
+best-profile information throughout when it is inferred; no repeats), ``aprel``
 (APReL's chain and mutual information, repeats allowed), ``random`` (prefex's belief, random
 pairs). Prints a table of the shape of aprel.md, then speed: median of update + query time per
-comparison, 40 profiles and 1,000 profiles, each measured in one process (jobs 1), and ends
-with one line of JSON. ``--quick``: 8 participants, the speed runs shortened (under ~30 s).
+comparison, 40 profiles and 1,000 profiles, each measured in one process (jobs 1), for the
+``auto`` schedule (model beta 5) and for its costliest acquisition, the lookahead, on every
+query; ends with one line of JSON. ``--quick``: 8 participants, the speed runs shortened
+(under ~30 s).
 
     python bench/learning.py [--quick] [--participants N] [--jobs J] [--seed S]
 """
@@ -124,14 +126,20 @@ def main() -> None:
     print("\nprefex's acquisition per condition: "
           + "; ".join(f"{label}: {schedule}" for label, schedule in schedules.items()))
     speed_participants = (3, 1) if args.quick else (20, 3)
-    speed = {}
-    for size, count in zip((40, 1000), speed_participants, strict=True):
-        config = SimulationConfig(protocol=spec, participants=count, seed=args.seed + 1,
-                                  comparisons=args.comparisons, batch_size=size, jobs=1)
-        speed[size] = _update_query_ms(simulate(config))
-    print(f"\nupdate + query, median per comparison (one process): {speed[40]:.1f} ms for 40 "
-          f"profiles, {speed[1000]:.1f} ms for 1,000 profiles "
-          f"(targets <= 20 ms and <= 1000 ms)")
+    speed: dict[str, dict[int, float]] = {}
+    for name, acquisition in (("auto", None), ("lookahead", "expected_alignment_lookahead")):
+        speed[name] = {}
+        for size, count in zip((40, 1000), speed_participants, strict=True):
+            config = SimulationConfig(protocol=spec, participants=count, seed=args.seed + 1,
+                                      comparisons=args.comparisons, batch_size=size, jobs=1,
+                                      acquisition=acquisition)
+            speed[name][size] = _update_query_ms(simulate(config))
+    print("\nupdate + query, median per comparison (one process; targets <= 20 ms for 40 "
+          "profiles and <= 1000 ms for 1,000):")
+    for name, label in (("auto", "auto schedule, model beta 5"),
+                        ("lookahead", "expected_alignment_lookahead on every query")):
+        print(f"  {label}: {speed[name][40]:.1f} ms for 40 profiles, "
+              f"{speed[name][1000]:.1f} ms for 1,000 profiles")
     print(f"total {time.perf_counter() - started:.0f} s, load average now "
           f"{os.getloadavg()[0]:.1f} (timings grow with other processes' load)")
     main_row = results["beta5_model5"]["prefex"]
@@ -144,8 +152,10 @@ def main() -> None:
         "top1_rate_inferred": results["beta5_inferred"]["prefex"]["top1_rate"],
         "prefex_acquisition": schedules,
         "conditions": results,
-        "update_query_ms_median_40": round(speed[40], 2),
-        "update_query_ms_median_1000": round(speed[1000], 2),
+        "update_query_ms_median_40": round(speed["auto"][40], 2),
+        "update_query_ms_median_1000": round(speed["auto"][1000], 2),
+        "lookahead_update_query_ms_median_40": round(speed["lookahead"][40], 2),
+        "lookahead_update_query_ms_median_1000": round(speed["lookahead"][1000], 2),
         "load_average": round(os.getloadavg()[0], 2),
     }))
 

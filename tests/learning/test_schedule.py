@@ -34,7 +34,8 @@ def test_a_bare_name_is_a_one_stage_schedule() -> None:
 def test_auto_resolves_by_how_beta_is_treated() -> None:
     schedule = AcquisitionSchedule.parse(FIXED_BETA_SCHEDULE)
     assert [schedule.name_at(step) for step in (0, 5, 6, 11)] == [
-        "expected_alignment", "expected_alignment", "best_profile_information",
+        "expected_alignment_lookahead", "expected_alignment_lookahead",
+        "best_profile_information",
         "best_profile_information"]
     assert LearnerSettings().acquisition == "auto"
     assert LearnerSettings().schedule == "best_profile_information"  # beta inferred

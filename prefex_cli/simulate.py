@@ -96,14 +96,14 @@ class SimulationConfig:
 
     def learner_settings(self, seed: int) -> LearnerSettings:
         """The learner of one participant: the protocol's learning section when ``mode`` is
-        the protocol's, else that mode's defaults (APReL: mutual information, repeats)."""
+        the protocol's, else that mode's defaults (``auto``, which resolves to mutual
+        information in aprel mode, and APReL's repeats)."""
         learning = self.protocol.learning
         aprel = self.mode == "aprel"
         if self.mode == learning.mode:
             default_acquisition, default_exclude = learning.acquisition, learning.exclude_asked
         else:
-            default_acquisition = "mutual_information" if aprel else AUTO
-            default_exclude = not aprel
+            default_acquisition, default_exclude = AUTO, not aprel
         return LearnerSettings(
             mode=self.mode, acquisition=self.acquisition or default_acquisition,
             beta=self.model_beta, beta_prior=learning.beta_prior,

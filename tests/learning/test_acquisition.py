@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -65,20 +66,27 @@ def test_mutual_information_is_aprels_formula(seed: int) -> None:
         assert got[index] == pytest.approx(expected, abs=TOLERANCE)
 
 
+def _expected_entropy_drop(context: AcquisitionContext, pair: tuple[int, int],
+                           labels: list[Any]) -> float:
+    """H(g) - E_r[H(g | r)] for g = ``labels[m]`` the group of each sample, by Bayes' rule."""
+    groups = sorted(set(labels))
+    p = _answer_probabilities(context, pair)
+    drop = _entropy_bits([labels.count(g) / len(labels) for g in groups])
+    for r in range(2):
+        p_answer = sum(row[r] for row in p) / len(p)
+        posterior = [sum(row[r] for row, label in zip(p, labels, strict=True) if label == g)
+                     / len(p) / p_answer for g in groups]
+        drop -= p_answer * _entropy_bits(posterior)
+    return drop
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_best_profile_information_is_the_expected_drop_of_best_entropy(seed: int) -> None:
     context = _case(seed, samples=9)
     got = best_profile_information(context)
     best = [int(np.argmax(context.features @ w)) for w in context.w]
-    prior = [best.count(b) / len(best) for b in set(best)]
     for index, pair in enumerate(map(tuple, context.pairs)):
-        p = _answer_probabilities(context, pair)
-        expected = _entropy_bits(prior)
-        for r in range(2):
-            p_answer = sum(row[r] for row in p) / len(p)
-            posterior = [sum(row[r] for row, b in zip(p, best, strict=True) if b == k)
-                         / len(p) / p_answer for k in set(best)]
-            expected -= p_answer * _entropy_bits(posterior)
+        expected = _expected_entropy_drop(context, pair, best)
         assert got[index] == pytest.approx(expected, abs=TOLERANCE)
 
 
@@ -92,16 +100,8 @@ def test_best_pair_information_is_the_expected_drop_of_best_pair_entropy(seed: i
     context = _case(seed, samples=9)
     got = best_pair_information(context)
     leaders = [tuple(int(k) for k in np.argsort(-(context.features @ w))[:2]) for w in context.w]
-    groups = sorted(set(leaders))
-    prior = [leaders.count(g) / len(leaders) for g in groups]
     for index, pair in enumerate(map(tuple, context.pairs)):
-        p = _answer_probabilities(context, pair)
-        expected = _entropy_bits(prior)
-        for r in range(2):
-            p_answer = sum(row[r] for row in p) / len(p)
-            posterior = [sum(row[r] for row, g in zip(p, leaders, strict=True) if g == group)
-                         / len(p) / p_answer for group in groups]
-            expected -= p_answer * _entropy_bits(posterior)
+        expected = _expected_entropy_drop(context, pair, leaders)
         assert got[index] == pytest.approx(expected, abs=TOLERANCE)
 
 

@@ -10,8 +10,11 @@ format, corrupt) becomes one line in ``problems`` naming the file, and the other
 still analyzed; a truncated file (the writer crashed) is analyzed as far as it is complete,
 with a warning. The outputs are written when at least one subject could be analyzed.
 
-Subjects and figures are processed in a process pool (``workers``, default: the CPU count up
-to 4; 1 runs everything in this process), one subject's telemetry in memory per worker.
+Subjects and then figures are processed in process pools (``workers``, default: the CPU count
+up to 4; 1 runs everything in this process), one subject's telemetry in memory per worker.
+While the first pool reads the sessions this process loads the drawing code (matplotlib), and
+the figures' pool is forked after that, so no worker loads it again and none of the reading
+waits for it.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from pathlib import Path
 
 from .group import group_metrics
 from .inputs import FileInfo, SubjectFiles, collect_files, group_files, identify
-from .render.figures import figure_jobs, render_figures
+from .render.plan import figure_jobs, render_figures, warm_up
 from .render.report import build_report, render_html, render_markdown
 from .render.tables import build_tables, write_tables
 from .subject import SubjectMetrics
@@ -93,16 +96,18 @@ def analyze_paths(
     ]
     tracker.total = len(files) + len(groups) + 2 * len(groups) + 5 + 1
     with ExitStack() as stack:
-        executor = _executor(stack, workers, len(groups))
-        outcomes = _analyze(groups, recordings, executor, tracker)
-        subjects = [o.metrics for o in outcomes if o.metrics is not None]
-        problems += [p for o in outcomes for p in o.problems]
-        warnings += [w for o in outcomes for w in o.warnings]
-        analyzed = tuple(f for o in outcomes for f in o.files)
-        if not subjects:
-            tracker.finish("nothing to analyze")
-            return AnalysisResult(out_dir, (), analyzed, _lines(problems), tuple(warnings))
-        tracker.total = tracker.done + len(figure_jobs(subjects)) + 1
+        outcomes = _analyze(groups, recordings, _executor(stack, workers, len(groups)), tracker)
+    subjects = [o.metrics for o in outcomes if o.metrics is not None]
+    problems += [p for o in outcomes for p in o.problems]
+    warnings += [w for o in outcomes for w in o.warnings]
+    analyzed = tuple(f for o in outcomes for f in o.files)
+    if not subjects:
+        tracker.finish("nothing to analyze")
+        return AnalysisResult(out_dir, (), analyzed, _lines(problems), tuple(warnings))
+    jobs = len(figure_jobs(subjects))
+    tracker.total = tracker.done + jobs + 1
+    with ExitStack() as stack:  # forked now, the figures' workers have the drawing code loaded
+        executor = _executor(stack, workers, jobs)
         result = _write_outputs(subjects, out_dir, analyzed, problems, warnings, executor, tracker)
     tracker.finish("report written")
     return result
@@ -128,6 +133,7 @@ def _analyze(
     futures = [
         executor.submit(analyze_subject_files, files, *recording) for files, recording in jobs
     ]
+    warm_up()  # matplotlib loads here while the workers read, not in every figure worker
     outcomes = []
     for (files, _), future in zip(jobs, futures, strict=True):
         outcomes.append(future.result())
@@ -178,9 +184,9 @@ def _path(recordings: Mapping[str, Path], subject: str) -> str | None:
     return str(recordings[subject]) if subject in recordings else None
 
 
-def _executor(stack: ExitStack, workers: int | None, subjects: int) -> Executor | None:
+def _executor(stack: ExitStack, workers: int | None, tasks: int) -> Executor | None:
     count = workers if workers is not None else min(MAX_WORKERS, os.cpu_count() or 1)
-    if count <= 1 or subjects == 0:
+    if count <= 1 or tasks == 0:
         return None
     methods = multiprocessing.get_all_start_methods()
     # fork starts a worker in milliseconds (spawn re-imports numpy, scipy and matplotlib)

@@ -20,8 +20,9 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .. import __version__
+from ..analysis.render.plan import FigureFile
 from ..analysis.render.report import Block, render_html
-from ..analysis.render.style import FigureFile, Margins, new_figure, save, styled, subject_color
+from ..analysis.render.style import Margins, new_figure, save, styled, subject_color
 from .spec import SweepSpec, describe_value
 from .summary import BOOTSTRAP, CellSummary, Estimate
 

@@ -18,7 +18,7 @@ from prefex_cli.analysis.group import (
     group_metrics,
     paired_test,
 )
-from prefex_cli.analysis.render.gait_figures import describe_test
+from prefex_cli.analysis.render.captions import describe_test
 from prefex_cli.analysis.subject import analyze_subject
 from prefex_cli.records.features import FEATURE_NAMES
 

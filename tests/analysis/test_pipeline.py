@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
 from dataclasses import replace
 from html.parser import HTMLParser
 from pathlib import Path
@@ -124,6 +126,26 @@ def test_a_process_pool_gives_the_same_summary(report, written, tmp_path: Path) 
         document.pop("created_utc")
         document["inputs"]["analyzed"].sort()
     assert one == two
+    # the figures' pool is forked after this process loaded the drawing code: same pictures
+    assert [f.name for f in pooled.figures] == [f.name for f in result.figures]
+    for mine, theirs in zip(result.figures, pooled.figures, strict=True):
+        if mine.suffix == ".png":
+            assert mine.read_bytes() == theirs.read_bytes(), mine.name
+
+
+def test_the_pipeline_loads_matplotlib_only_to_draw() -> None:
+    """matplotlib (0.3 s) is not imported with the pipeline: a pool's workers read the
+    sessions while this process loads it, instead of waiting for it first."""
+    done = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", "import prefex_cli.analysis.pipeline"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    modules = {line.split("|")[-1].strip() for line in done.stderr.splitlines() if "|" in line}
+    assert "prefex_cli.analysis.render.plan" in modules
+    assert not {m for m in modules if m.startswith("matplotlib")}
 
 
 def test_resumed_segments_are_joined_on_the_host_clock(tmp_path: Path) -> None:

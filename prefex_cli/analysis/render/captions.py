@@ -1,4 +1,4 @@
-"""What a figure caption or the report's first lines say about simulated data.
+"""What a figure caption or the report's first lines say: simulated data, the PR test.
 
 A figure names the subjects it shows whose data behind it are simulated, and which side: the
 gait figures (torque, power, PR, stance/swing) depend on the exoskeleton, the synergies on the
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 
+from ..group import ALPHA, MIN_INFORMATIVE_N, STATUS_NOT_INFORMATIVE, STATUS_OK, GroupMetrics
 from ..provenance import EXOSKELETON, MOTION_CAPTURE, PARTICIPANT
 from ..subject import SubjectMetrics
 
@@ -57,3 +58,19 @@ def data_source_lines(subjects: Sequence[SubjectMetrics]) -> list[str]:
         flag = "SIMULATED: " if p.simulated else ""
         lines.append(f"{flag}{s.subject}: exoskeleton {exo}; answers from {who}")
     return lines
+
+
+def describe_test(group: GroupMetrics) -> str:
+    test = group.pr_test
+    if test.status == STATUS_NOT_INFORMATIVE:
+        return (
+            f"Wilcoxon signed-rank, chosen vs discarded: not informative at n = {test.n} (an "
+            f"exact two-sided test reaches p < {ALPHA:g} only from {MIN_INFORMATIVE_N} "
+            "subjects with a non-zero difference); no p-value"
+        )
+    if test.status != STATUS_OK or test.p_value is None:
+        return f"Wilcoxon signed-rank, chosen vs discarded: {test.status} (n = {test.n})"
+    return (
+        f"Wilcoxon signed-rank (two-sided), chosen vs discarded: p = {test.p_value:.3g}, "
+        f"n = {test.n}"
+    )

@@ -11,14 +11,14 @@ from matplotlib.lines import Line2D
 
 from ...power import joint_power_w
 from ..gait import CYCLE_GRID
-from ..group import ALPHA, MIN_INFORMATIVE_N, STATUS_NOT_INFORMATIVE, STATUS_OK, GroupMetrics
+from ..group import GroupMetrics
 from ..preferred import SOURCE_NOMINAL, nominal_torque_nm
 from ..provenance import EXOSKELETON, PARTICIPANT
 from ..subject import SubjectMetrics
-from .captions import simulated_note
+from .captions import describe_test, simulated_note
+from .plan import FigureFile
 from .style import (
     INITIAL_COLOR,
-    FigureFile,
     Margins,
     add_source,
     legend_right,
@@ -137,20 +137,4 @@ def power_ratio_figure(
         "Mean PR of the chosen (left, filled) and the discarded (right, light) profiles "
         "of each subject's comparisons (cf. the paper's Fig. 9)."
         + simulated_note(subjects, (EXOSKELETON, PARTICIPANT)),
-    )
-
-
-def describe_test(group: GroupMetrics) -> str:
-    test = group.pr_test
-    if test.status == STATUS_NOT_INFORMATIVE:
-        return (
-            f"Wilcoxon signed-rank, chosen vs discarded: not informative at n = {test.n} (an "
-            f"exact two-sided test reaches p < {ALPHA:g} only from {MIN_INFORMATIVE_N} "
-            "subjects with a non-zero difference); no p-value"
-        )
-    if test.status != STATUS_OK or test.p_value is None:
-        return f"Wilcoxon signed-rank, chosen vs discarded: {test.status} (n = {test.n})"
-    return (
-        f"Wilcoxon signed-rank (two-sided), chosen vs discarded: p = {test.p_value:.3g}, "
-        f"n = {test.n}"
     )

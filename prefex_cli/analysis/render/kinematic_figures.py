@@ -28,8 +28,8 @@ from ..kinematics import SynergyCurve, synergy_spread_deg
 from ..provenance import EXOSKELETON, MOTION_CAPTURE
 from ..subject import SubjectMetrics
 from .captions import simulated_note
+from .plan import FigureFile
 from .style import (
-    FigureFile,
     Margins,
     add_source,
     legend_right,

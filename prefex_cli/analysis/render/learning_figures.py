@@ -10,9 +10,9 @@ from ...records.features import FEATURE_LABELS, FEATURE_NAMES, FEATURE_UNITS
 from ..provenance import PARTICIPANT
 from ..subject import SubjectMetrics
 from .captions import simulated_note
+from .plan import FigureFile
 from .style import (
     FEATURE_COLORS,
-    FigureFile,
     Margins,
     add_source,
     grid_shape,

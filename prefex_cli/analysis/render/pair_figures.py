@@ -18,7 +18,8 @@ from ..provenance import PARTICIPANT
 from ..subject import SubjectMetrics
 from .captions import simulated_note
 from .learning_figures import comparison_ticks
-from .style import FEATURE_COLORS, FigureFile, Margins, new_figure, source_text, write
+from .plan import FigureFile
+from .style import FEATURE_COLORS, Margins, new_figure, source_text, write
 
 CAPTION = (
     "Subject {subject}: the two profiles' feature values at each comparison (right "

@@ -19,7 +19,8 @@ from ..preferred import nominal_torque_nm
 from ..provenance import PARTICIPANT
 from ..subject import SubjectMetrics
 from .captions import simulated_note
-from .style import FigureFile, Margins, new_figure, source_text, write
+from .plan import FigureFile
+from .style import Margins, new_figure, source_text, write
 
 PERCENT = np.linspace(0.0, 100.0, 101)
 TESTED_COLOR = "0.62"

@@ -17,10 +17,9 @@ from ...records.features import FEATURE_LABELS, FEATURE_NAMES, FEATURE_UNITS
 from ..group import GroupMetrics
 from ..subject import SubjectMetrics
 from ..summary import RunInfo
-from .captions import data_source_lines
-from .gait_figures import describe_test
+from .captions import data_source_lines, describe_test
+from .plan import FigureFile
 from .report_text import METHOD_NOTES, TABLE2_NOTE
-from .style import FigureFile
 from .tables import cell, source
 
 

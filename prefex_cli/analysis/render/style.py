@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.text import Text
 
 from ...records.features import FEATURE_NAMES
+from .plan import FigureFile
 
 PNG_DPI = 150
 STYLE: dict[str, Any] = {
@@ -75,17 +76,6 @@ INITIAL_COLOR = "0.55"
 #: PNG compression: zlib level 6 (PIL's default) costs a fifth of a simple figure's time for
 #: files about 10 % smaller than level 3.
 PNG_OPTIONS: dict[str, Any] = {"compress_level": 3}
-
-
-@dataclass(frozen=True)
-class FigureFile:
-    """One rendered figure: its name (file stem), title and caption, and its two files."""
-
-    name: str
-    title: str
-    caption: str
-    png: Path
-    svg: Path
 
 
 def subject_color(index: int) -> str:

@@ -81,21 +81,22 @@ class SegmentIdentity:
 
 
 def find_segments(
-    path: str | Path, *, identity: SegmentIdentity | None = None
+    path: str | Path, *, identity: SegmentIdentity | None = None, last: bool = False
 ) -> list[SegmentIdentity]:
     """The segments of the session ``path`` belongs to, first to last.
 
-    ``identity``: ``path``'s own, when the caller has read the file already. Every other file
-    is identified by its Metadata record alone (:meth:`SegmentIdentity.of`), each file of a
-    folder once. Raises SessionFileError naming the file when a link is broken: an earlier
-    segment is missing, two files continue the same segment, or a file is not the segment it
-    should be.
+    ``identity``: ``path``'s own, when the caller has read the file already. ``last``: the
+    caller knows ``path`` ended its session (resume refuses a finished session), so no file
+    continues it and the folder is not searched. Every other file is identified by its
+    Metadata record alone (:meth:`SegmentIdentity.of`), each file of a folder once. Raises
+    SessionFileError naming the file when a link is broken: an earlier segment is missing, two
+    files continue the same segment, or a file is not the segment it should be.
     """
     chain = [identity or SegmentIdentity.of(path)]
     while chain[0].resumed_from:
         chain.insert(0, _previous(chain[0]))
     beside = _Beside()
-    while (following := _next(chain, beside)) is not None:
+    while not last and (following := _next(chain, beside)) is not None:
         chain.append(following)
     return chain
 
@@ -304,12 +305,15 @@ def read_chain(
 
     ``search`` and several paths as :func:`segment_paths`. ``read``: one of the files as the
     caller has read it already, used as it is rather than read again (inspect reads its file
-    once).
+    once); when it ended its session (its SessionEnd says completed), the folder is not
+    searched for segments after it.
     """
-    known = None
+    known, last = None, False
     if read is not None and isinstance(path, str | Path) and _same(read.path, path):
         known = SegmentIdentity.from_metadata(str(path), read.metadata)
-    paths = segment_paths(path, search=search, identity=known)
+        end = read.session_end()
+        last = end is not None and end.completed
+    paths = segment_paths(path, search=search, identity=known, last=last)
     segments = (
         read if read is not None and _same(read.path, p) else read_records(p) for p in paths
     )
@@ -323,12 +327,16 @@ def segment_paths(
     *,
     search: bool = True,
     identity: SegmentIdentity | None = None,
+    last: bool = False,
 ) -> list[str]:
     """The files of the session: one path with ``search``, its segments found
-    (:func:`find_segments`, ``identity`` its own if known); one path without, only that file;
-    several paths, exactly those (read them, then order them with :func:`in_segment_order`)."""
+    (:func:`find_segments`, ``identity`` its own if known, ``last`` if it ended the session);
+    one path without, only that file; several paths, exactly those (read them, then order them
+    with :func:`in_segment_order`)."""
     if isinstance(path, str | Path):
-        return [s.path for s in find_segments(path, identity=identity)] if search else [str(path)]
+        if not search:
+            return [str(path)]
+        return [s.path for s in find_segments(path, identity=identity, last=last)]
     paths = [str(p) for p in path]
     if not paths:
         raise SessionFileError("<no files>", "a session needs at least one segment file")

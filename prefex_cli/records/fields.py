@@ -20,7 +20,7 @@ import enum
 import math
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import cache
 from typing import Any, TypeVar
 
@@ -32,23 +32,8 @@ EXTRA = "extra"
 
 def decode(cls: type[R], value: object, where: str) -> R:
     """The record ``cls`` from the JSON object ``value``; RecordError naming ``where.field``."""
-    if not isinstance(value, Mapping):
-        raise RecordError(where, "an object", value)
-    hints = _hints(cls)  # type: ignore[arg-type]  # (a class is hashable)
-    known: dict[str, Any] = {}
-    for field in dataclasses.fields(cls):  # type: ignore[arg-type]
-        if field.name == EXTRA:
-            continue
-        if field.name not in value:
-            if field.default is dataclasses.MISSING and (
-                field.default_factory is dataclasses.MISSING
-            ):
-                raise RecordError(f"{where}.{field.name}", "a value (the field is required)", None)
-            continue
-        known[field.name] = _value(hints[field.name], value[field.name], f"{where}.{field.name}")
-    if EXTRA in hints:
-        known[EXTRA] = {k: v for k, v in value.items() if k not in hints}
-    return cls(**known)
+    result: R = _record_converter(cls)(value, where)  # type: ignore[arg-type]  # (hashable)
+    return result
 
 
 def encode(record: object) -> dict[str, Any]:
@@ -75,72 +60,146 @@ def _plain(value: object) -> Any:
     return value
 
 
+Converter = Callable[[object, str], Any]
+
+
 @cache
-def _hints(cls: Any) -> dict[str, Any]:
-    return typing.get_type_hints(cls)
+def _record_converter(cls: type) -> Converter:
+    """The converter of one record class, built once from its fields and their annotations
+    (a session file decodes thousands of records of a few dozen classes)."""
+    hints = typing.get_type_hints(cls)
+    plan = [
+        (
+            field.name,
+            _converter(hints[field.name]),
+            field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING,
+        )
+        for field in dataclasses.fields(cls)
+        if field.name != EXTRA
+    ]
+    has_extra = EXTRA in hints
 
-
-def _value(hint: Any, value: object, where: str) -> Any:
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if hint is Any:
-        return value
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        inner = [arg for arg in args if arg is not type(None)]
-        return _value(inner[0] if len(inner) == 1 else Any, value, where)
-    if origin is tuple:
-        return _sequence(args, value, where)
-    if origin is list:
-        if not isinstance(value, list):
-            raise RecordError(where, "a list", value)
-        return [_value(args[0], item, f"{where}[{i}]") for i, item in enumerate(value)]
-    if origin is dict:
+    def convert(value: object, where: str) -> Any:
         if not isinstance(value, Mapping):
             raise RecordError(where, "an object", value)
-        return {str(k): _value(args[1], item, f"{where}.{k}") for k, item in value.items()}
+        known: dict[str, Any] = {}
+        for name, field_converter, required in plan:
+            if name in value:
+                known[name] = field_converter(value[name], f"{where}.{name}")
+            elif required:
+                raise RecordError(f"{where}.{name}", "a value (the field is required)", None)
+        if has_extra:
+            known[EXTRA] = {k: v for k, v in value.items() if k not in hints}
+        return cls(**known)
+
+    return convert
+
+
+def _converter(hint: Any) -> Converter:
+    """What checks and converts a JSON value against the annotation ``hint``."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if hint is Any:
+        return lambda value, where: value
+    if origin in (typing.Union, types.UnionType):
+        inner = [arg for arg in args if arg is not type(None)]
+        some = _converter(inner[0] if len(inner) == 1 else Any)
+        if type(None) not in args:
+            return some
+        return lambda value, where: None if value is None else some(value, where)
+    if origin is tuple:
+        return _tuple_converter(args)
+    if origin is list:
+        item = _converter(args[0])
+
+        def as_list(value: object, where: str) -> list[Any]:
+            if not isinstance(value, list):
+                raise RecordError(where, "a list", value)
+            return [item(entry, f"{where}[{i}]") for i, entry in enumerate(value)]
+
+        return as_list
+    if origin is dict:
+        entry_converter = _converter(args[1])
+
+        def as_dict(value: object, where: str) -> dict[str, Any]:
+            if not isinstance(value, Mapping):
+                raise RecordError(where, "an object", value)
+            return {str(k): entry_converter(v, f"{where}.{k}") for k, v in value.items()}
+
+        return as_dict
     if isinstance(hint, type):
-        return _scalar(hint, value, where)
-    raise TypeError(f"unsupported record annotation {hint!r} at {where}")  # a bug, not input
+        return _scalar_converter(hint)
+    raise TypeError(f"unsupported record annotation {hint!r}")  # a bug, not input
 
 
-def _sequence(args: tuple[Any, ...], value: object, where: str) -> tuple[Any, ...]:
-    if not isinstance(value, list | tuple):
-        raise RecordError(where, "a list", value)
+def _tuple_converter(args: tuple[Any, ...]) -> Converter:
     if len(args) == 2 and args[1] is Ellipsis:
-        return tuple(_value(args[0], item, f"{where}[{i}]") for i, item in enumerate(value))
-    if len(value) != len(args):
-        raise RecordError(where, f"a list of {len(args)}", value)
-    pairs = enumerate(zip(args, value, strict=True))
-    return tuple(_value(arg, item, f"{where}[{i}]") for i, (arg, item) in pairs)
+        item = _converter(args[0])
+
+        def as_tuple(value: object, where: str) -> tuple[Any, ...]:
+            if not isinstance(value, list | tuple):
+                raise RecordError(where, "a list", value)
+            return tuple(item(entry, f"{where}[{i}]") for i, entry in enumerate(value))
+
+        return as_tuple
+    items = [_converter(arg) for arg in args]
+
+    def as_fixed(value: object, where: str) -> tuple[Any, ...]:
+        if not isinstance(value, list | tuple):
+            raise RecordError(where, "a list", value)
+        if len(value) != len(items):
+            raise RecordError(where, f"a list of {len(items)}", value)
+        pairs = enumerate(zip(items, value, strict=True))
+        return tuple(convert(entry, f"{where}[{i}]") for i, (convert, entry) in pairs)
+
+    return as_fixed
 
 
-def _scalar(hint: type, value: object, where: str) -> Any:
+def _scalar_converter(hint: type) -> Converter:
     if dataclasses.is_dataclass(hint):
-        return decode(hint, value, where)
+        return lambda value, where: _record_converter(hint)(value, where)  # (built on first use)
     if issubclass(hint, enum.Enum):
+        return _enum_converter(hint)
+    if hint not in _PLAIN:
+        raise TypeError(f"unsupported record annotation {hint!r}")  # a bug, not input
+    return _PLAIN[hint]
+
+
+def _enum_converter(hint: type[enum.Enum]) -> Converter:
+    def as_member(value: object, where: str) -> Any:
         try:
             return hint(value)
         except ValueError:
             valid = ", ".join(str(member.value) for member in hint)
             raise RecordError(where, f"one of {valid}", value) from None
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise RecordError(where, "true or false", value)
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise RecordError(where, "a whole number", value)
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise RecordError(where, "a number", value)
-        return float(value)
-    if hint is str:
-        if not isinstance(value, str):
-            raise RecordError(where, "a text", value)
-        return value
-    raise TypeError(f"unsupported record annotation {hint!r} at {where}")
+
+    return as_member
+
+
+def _bool(value: object, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise RecordError(where, "true or false", value)
+    return value
+
+
+def _int(value: object, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise RecordError(where, "a whole number", value)
+    return value
+
+
+def _float(value: object, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise RecordError(where, "a number", value)
+    return float(value)
+
+
+def _str(value: object, where: str) -> str:
+    if not isinstance(value, str):
+        raise RecordError(where, "a text", value)
+    return value
+
+
+_PLAIN: dict[type, Converter] = {bool: _bool, int: _int, float: _float, str: _str}
 
 
 def finite_or_none(value: float | None) -> float | None:

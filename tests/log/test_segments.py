@@ -18,7 +18,7 @@ from prefex_cli.log.join import read_joined
 from prefex_cli.log.reader import read_metadata, read_session
 from prefex_cli.log.scan import scan_file
 from prefex_cli.log.writer import SessionWriter
-from prefex_cli.records.events import AnswerTaken, Phase, PhaseStart
+from prefex_cli.records.events import AnswerTaken, Phase, PhaseStart, SessionEnd
 from prefex_cli.records.session import SegmentRecord
 from tests.support.imports import imported_modules
 from tests.support.synthetic_log import (
@@ -41,8 +41,10 @@ def _segment(
     resumed_from: Path | None = None,
     session_id: str = "chain-one",
     start_ns: int | None = None,
+    ended: bool = False,
 ) -> Path:
-    """A segment learning ``comparisons``, continuing ``resumed_from``."""
+    """A segment learning ``comparisons``, continuing ``resumed_from``; ``ended``: it ends
+    the session with a completed SessionEnd."""
     metadata = synthetic_metadata(SMALL, segment_index=index)
     previous = None if resumed_from is None else str(resumed_from)
     segment = SegmentRecord(index, previous, comparisons.start - 1, session_id)
@@ -58,6 +60,8 @@ def _segment(
             writer.telemetry(block, time_ns - round(k * 1e9))
             writer.event(AnswerTaken(k, (k, k + 1), Answer.A, k), time_ns + 1)
             writer.learning(learning_record(k, (k, k + 1), Answer.A, SMALL, rng), time_ns + 2)
+        if ended:
+            writer.event(SessionEnd(completed=True, preferred_id=1), time_ns + 3)
     path.write_bytes(stream.getvalue())
     return path
 
@@ -206,6 +210,29 @@ def test_inspect_reads_each_segment_of_its_chain_once(tmp_path: Path, monkeypatc
     inspection = inspect_module.inspect_file(paths[1])
     assert inspection.chain is not None and len(inspection.chain.segments) == 3
     assert sorted(scanned) == sorted(str(p) for p in paths)
+
+
+def test_a_segment_that_ended_its_session_is_its_last(tmp_path: Path, monkeypatch) -> None:
+    """Resume refuses a finished session, so nothing continues a segment whose SessionEnd says
+    completed: read_chain with that segment already read (as inspect has it) does not open the
+    files beside it, while one not yet ended is searched for what continues it."""
+    first = _segment(tmp_path / "s.mcap", 0, range(1, 3))
+    ended = _segment(tmp_path / "s-2.mcap", 1, range(3, 4), resumed_from=first, ended=True)
+    _segment(tmp_path / "other.mcap", 0, range(1, 2), session_id="another")
+    identified: list[str] = []
+    original = SegmentIdentity.of
+
+    def counted(path: str | Path) -> SegmentIdentity:
+        identified.append(Path(path).name)
+        return original(path)
+
+    monkeypatch.setattr(SegmentIdentity, "of", staticmethod(counted))
+    chain = read_chain(ended, read=read_session(ended, telemetry=False))
+    assert chain.paths == (str(first), str(ended)) and chain.complete
+    assert identified == ["s.mcap"]  # the segment it continues, by its recorded link
+    identified.clear()
+    assert read_chain(first, read=read_session(first, telemetry=False)).paths == chain.paths
+    assert sorted(identified) == ["other.mcap", "s-2.mcap", "s.mcap"]  # the folder, searched
 
 
 def test_inspect_of_a_resumed_segment_reads_its_chain_without_numpy(tmp_path: Path) -> None:

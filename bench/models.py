@@ -13,7 +13,8 @@ one line of JSON.
                            [--conditions linear_fixed,linear_inferred,ideal_inferred]
                            [--participants N] [--comparisons K] [--at K] [--jobs J]
                            [--cache DIR]
-                           [--linear-prior P] [--acquisition SCHEDULE] [--quick]
+                           [--linear-prior P] [--beta-prior LOW,HIGH]
+                           [--acquisition SCHEDULE] [--quick]
 
 ``--quick``: 8 participants on seed 21, models linear and average (about 30 s).
 """
@@ -27,6 +28,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import argparse
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +64,12 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--cache", type=Path, default=None)
     parser.add_argument("--linear-prior", type=float, default=None)
     parser.add_argument(
+        "--beta-prior",
+        default=None,
+        metavar="LOW,HIGH",
+        help="the learner's log-uniform beta prior (default: the protocol's)",
+    )
+    parser.add_argument(
         "--acquisition", default=None, help="an acquisition or schedule (default: auto)"
     )
     parser.add_argument("--quick", action="store_true")
@@ -90,10 +98,15 @@ def main() -> None:
     args = _parse()
     seeds = [int(seed) for seed in args.seeds.split(",")]
     spec = load_protocol(default_protocol_path())
+    if args.beta_prior is not None:
+        low, high = (float(part) for part in args.beta_prior.split(","))
+        spec = replace(spec, learning=replace(spec.learning, beta_prior=(low, high)))
     started = time.perf_counter()
     print(
         f"{args.participants} participants x seeds {seeds}, figures after comparison {args.at} "
-        f"(of {args.comparisons}), true beta 5; mean over seeds (standard error across seeds)\n"
+        f"(of {args.comparisons}), true beta 5, the learner's beta prior log-uniform over "
+        f"{list(spec.learning.beta_prior)} when it infers beta; mean over seeds (standard error "
+        "across seeds)\n"
     )
     header = (
         "| participants | model | top-1 | regret (mean) | alignment (median) | "

@@ -13,8 +13,10 @@ import pytest
 from typer.testing import CliRunner
 
 from prefex_cli.cli.main import app
+from prefex_cli.errors import SessionFileError
 from prefex_cli.log.reader import read_session
 from prefex_cli.records.session import LearningRecord
+from tests.support.link_harness import wait_for
 
 runner = CliRunner()
 PREFEX = [sys.executable, "-m", "prefex_cli"]
@@ -156,6 +158,15 @@ def _final(path: Path) -> LearningRecord:
 
 
 @pytest.mark.slow
+def _started(path: Path) -> bool:
+    """The session file is there with its metadata (a crash now leaves a file to resume)."""
+    try:
+        read_session(path)
+    except SessionFileError:
+        return False
+    return True
+
+
 def test_kill_9_then_resume_gives_the_uninterrupted_result(
     tmp_path: Path, paper_protocol_path: Path
 ) -> None:
@@ -183,7 +194,10 @@ def test_kill_9_then_resume_gives_the_uninterrupted_result(
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        time.sleep(rng.uniform(2.0, 4.0))  # about 2 s to start, about 3 s of comparisons
+        # killed at a random moment of its comparisons (about 3 s of them), once it has
+        # started writing (about 2 s to start on a quiet machine, much more on a busy one)
+        wait_for(lambda: _started(crashed), timeout_s=120.0, step_s=0.05)  # noqa: B023
+        time.sleep(rng.uniform(0.0, 2.0))
         process.send_signal(signal.SIGKILL)
         process.wait()
         answered = len(read_session(crashed).learning)

@@ -87,6 +87,8 @@ STOP_RULES = (
     AUTO_STOP,
     *(StopRule(p_best=t, min_comparisons=6, max_comparisons=20) for t in (0.6, 0.7)),
     StopRule(expected_regret=0.05, min_comparisons=6, max_comparisons=12),
+    # bench/tuning.py's choice from its grid of both thresholds (fewest walked on the tuning seeds)
+    StopRule(p_best=0.475, expected_regret=0.065, min_comparisons=4, max_comparisons=15),
 )
 
 
@@ -302,13 +304,14 @@ def _stopping(runs: Runs) -> dict[str, Any]:
 
 
 def rule_name(rule: StopRule) -> str:
-    """A rule in a table's words, e.g. 'P(best) >= 0.45, 8-16'."""
-    threshold = (
-        f"P(best) >= {rule.p_best:g}"
-        if rule.p_best is not None
-        else f"expected regret <= {rule.expected_regret:g}"
-    )
-    return f"{threshold}, {rule.min_comparisons}-{rule.max_comparisons}"
+    """A rule in a table's words, e.g. 'P(best) >= 0.45, 8-16' or 'P(best) >= 0.45 or
+    expected regret <= 0.05, 4-15'."""
+    thresholds = []
+    if rule.p_best is not None:
+        thresholds.append(f"P(best) >= {rule.p_best:g}")
+    if rule.expected_regret is not None:
+        thresholds.append(f"expected regret <= {rule.expected_regret:g}")
+    return f"{' or '.join(thresholds)}, {rule.min_comparisons}-{rule.max_comparisons}"
 
 
 def _speed(spec: ProtocolSpec, args: argparse.Namespace) -> dict[str, float]:

@@ -4,13 +4,16 @@ The default learner walks up to 20 comparisons with linear people (beta known an
 inferred) and ideal-point people (beta inferred) on TUNING_SEEDS (bench/studies.py;
 bench/learning.py reports on REPORT_SEEDS, which this never looks at).
 
-1. ``stop: auto``. Every rule of a grid (an expected-regret or a P(best) threshold, a
-minimum and a maximum of comparisons) is applied to the same runs afterwards, as the session
-would apply it (bench/learning.py stop_outcome). A rule *reaches* fixed-12 on a condition when
-its mean top-1 over the seeds is at least fixed-12's and its mean regret at most fixed-12's.
-Among the rules that reach it on both conditions, the one with the fewest comparisons walked on
-average (over both) is printed as the choice; AUTO_STOP (prefex_cli/learning/stopping.py) is
-that rule.
+1. ``stop: auto``. Every rule of a grid (grid(): a P(best) threshold, an expected-regret
+threshold or both, either crossing stops, with a minimum and a maximum of comparisons; its
+size is printed) is applied to the same runs afterwards, as the session would apply it
+(TraceArrays.outcome, the array form of bench/learning.py stop_outcome, checked against it).
+A rule *reaches* fixed-12 on a condition when its mean top-1 over the seeds is at least
+fixed-12's and its mean regret at most fixed-12's. Among the rules that reach it on both
+conditions, the one with the fewest comparisons walked on average (over both) is printed as
+the choice. The larger the grid, the more that choice fits these seeds' noise: bench/learning.py
+shows what it does on the report seeds. AUTO_STOP (prefex_cli/learning/stopping.py) says which
+rule it is and why.
 
 2. The fit check's Bayes factor threshold (prefex_cli/learning/fit.py MISFIT_BAYES_FACTOR):
    after 12 comparisons, the share of linear people flagged (false alarms) and of ideal-point
@@ -34,10 +37,12 @@ import argparse
 import itertools
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bench.learning import (
     CANNOT_FIT_R2,
@@ -67,29 +72,76 @@ FIT_THRESHOLDS = (1.0, 1.5, 2.0, 2.5, 3.0, 5.0)
 MAX_FALSE_ALARMS = 0.10
 
 
+P_BEST_THRESHOLDS = (None, *(round(0.30 + 0.025 * n, 3) for n in range(21)))  # 0.30-0.80
+REGRET_THRESHOLDS = (None, *(round(0.02 + 0.005 * n, 3) for n in range(27)))  # 0.02-0.15
+MIN_COMPARISONS = (4, 5, 6, 7, 8)
+MAX_COMPARISONS = tuple(range(12, 21))
+
+
 def grid() -> list[StopRule]:
-    """The rules tried: each threshold with each minimum and maximum."""
-    bounds = list(itertools.product((4, 6, 8), (12, 16, 20)))
-    rules = [
-        StopRule(expected_regret=t, min_comparisons=lo, max_comparisons=hi)
-        for t in (0.02, 0.03, 0.05, 0.08, 0.10, 0.12, 0.15)
-        for lo, hi in bounds
+    """The rules tried: every pair of thresholds (either crossing stops; None: not used, not
+    both) with every minimum and maximum of comparisons."""
+    return [
+        StopRule(p_best=p, expected_regret=e, min_comparisons=lo, max_comparisons=hi)
+        for p, e in itertools.product(P_BEST_THRESHOLDS, REGRET_THRESHOLDS)
+        if p is not None or e is not None
+        for lo in MIN_COMPARISONS
+        for hi in MAX_COMPARISONS
     ]
-    rules += [
-        StopRule(p_best=t, min_comparisons=lo, max_comparisons=hi)
-        for t in (0.35, 0.4, 0.45, 0.5, 0.6, 0.7, 0.8)
-        for lo, hi in bounds
-    ]
-    return rules
 
 
-def outcome(per_seed: dict[int, Traces], rule: StopRule) -> dict[str, tuple[float, float]]:
+@dataclass(frozen=True)
+class TraceArrays:
+    """One seed's unstopped traces as (participants, K) arrays: the learner's P(best) and
+    expected regret of its preferred profile, and the truth's top-1 and regret."""
+
+    p_best: NDArray[np.float64]
+    expected_regret: NDArray[np.float64]
+    top1: NDArray[np.float64]
+    regret: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, traces: Traces) -> TraceArrays:
+        def stack(name: str) -> NDArray[np.float64]:
+            return np.array([getattr(t, name) for t in traces], dtype=float)
+
+        return cls(*(stack(n) for n in ("p_best_preferred", "expected_regret", "top1", "regret")))
+
+    def outcome(self, rule: StopRule) -> tuple[float, float, float]:
+        """Mean (comparisons walked, top-1, regret) under ``rule``: what stop_outcome gives
+        each trace (StopRule.decide: stop at the first k >= the limit, or k >=
+        min_comparisons with a threshold crossed), for all participants at once."""
+        count = self.p_best.shape[1]
+        k = np.arange(1, count + 1)
+        crossed = np.zeros(self.p_best.shape, dtype=bool)
+        if rule.p_best is not None:
+            crossed |= self.p_best >= rule.p_best
+        if rule.expected_regret is not None:
+            crossed |= self.expected_regret <= rule.expected_regret
+        limit = rule.limit(COMPARISONS) if rule.enabled else COMPARISONS
+        stop = (crossed & (k >= rule.min_comparisons)) | (k >= min(limit or count, count))
+        at = np.argmax(stop, axis=1)
+        rows = np.arange(len(at))
+        return (
+            float(np.mean(at + 1)),
+            float(self.top1[rows, at].mean()),
+            float(self.regret[rows, at].mean()),
+        )
+
+
+def outcome(per_seed: list[TraceArrays], rule: StopRule) -> dict[str, tuple[float, float]]:
     """Mean over seeds (standard error) of each seed's walked, top-1 and regret under rule."""
-    rows = [np.array([stop_outcome(t, rule) for t in traces]) for traces in per_seed.values()]
-    walked, top1, regret = (
-        mean_se([float(r[:, column].mean()) for r in rows]) for column in range(3)
-    )
+    rows = np.array([arrays.outcome(rule) for arrays in per_seed])
+    walked, top1, regret = (mean_se(list(rows[:, column])) for column in range(3))
     return {"walked": walked, "top1": top1, "regret": regret}
+
+
+def _check_outcome(per_seed: dict[int, Traces], arrays: list[TraceArrays]) -> None:
+    """The array form agrees with bench.learning's stop_outcome (AUTO_STOP, the first seed)."""
+    traces = next(iter(per_seed.values()))
+    slow = np.array([stop_outcome(t, AUTO_STOP) for t in traces], dtype=float).mean(axis=0)
+    fast = np.array(arrays[0].outcome(AUTO_STOP))
+    assert np.allclose(slow, fast), (slow, fast)
 
 
 def _stop_choice(runs: dict[str, dict[int, Traces]]) -> dict[str, Any]:
@@ -102,9 +154,20 @@ def _stop_choice(runs: dict[str, dict[int, Traces]]) -> dict[str, Any]:
             f"- {CONDITIONS[key].label}, fixed 12: top-1 {cell(f['top1'])}, regret "
             f"{cell(f['regret'])}"
         )
+    arrays = {key: [TraceArrays.of(t) for t in runs[key].values()] for key in KEYS}
+    for key in KEYS:
+        _check_outcome(runs[key], arrays[key])
+    rules = grid()
+    print(
+        f"\n{len(rules)} rules: P(best) >= one of {len(P_BEST_THRESHOLDS) - 1} thresholds "
+        f"({P_BEST_THRESHOLDS[1]:g}-{P_BEST_THRESHOLDS[-1]:g}) or none, and/or expected "
+        f"regret <= one of {len(REGRET_THRESHOLDS) - 1} ({REGRET_THRESHOLDS[1]:g}-"
+        f"{REGRET_THRESHOLDS[-1]:g}) or none, min comparisons {MIN_COMPARISONS[0]}-"
+        f"{MIN_COMPARISONS[-1]}, max {MAX_COMPARISONS[0]}-{MAX_COMPARISONS[-1]}"
+    )
     scored = []
-    for rule in grid():
-        results = {key: outcome(runs[key], rule) for key in KEYS}
+    for rule in rules:
+        results = {key: outcome(arrays[key], rule) for key in KEYS}
         reaches = all(
             results[k]["top1"][0] >= fixed[k]["top1"][0]
             and results[k]["regret"][0] <= fixed[k]["regret"][0]
@@ -128,12 +191,18 @@ def _stop_choice(runs: dict[str, dict[int, Traces]]) -> dict[str, Any]:
     print()
     if chosen is None:
         print("no rule of the grid reaches fixed-12 on both conditions\n")
-        return {"fixed12": fixed, "chosen": None, "auto_stop": rule_name(AUTO_STOP)}
+        return {
+            "fixed12": fixed,
+            "grid_size": len(rules),
+            "chosen": None,
+            "auto_stop": rule_name(AUTO_STOP),
+        }
     same = " (the same)" if chosen[3] == AUTO_STOP else " (differs)"
     print(f"chosen: {chosen[2]} (mean comparisons walked {chosen[1]:.2f})")
     print(f"AUTO_STOP today: {rule_name(AUTO_STOP)}{same}\n")
     return {
         "fixed12": fixed,
+        "grid_size": len(rules),
         "chosen": chosen[2],
         "chosen_walked": chosen[1],
         "auto_stop": rule_name(AUTO_STOP),

@@ -11,7 +11,7 @@ and at the latest after ``max_comparisons`` (None: the protocol's ``comparisons`
 threshold (``stop: none``, the default) every planned comparison is walked. ``stop: auto`` is
 AUTO_STOP, the rule of a grid that reaches fixed-12's top-1 and regret with linear people (beta
 known and inferred) in the fewest comparisons on average, chosen on the tuning seeds
-(``python -m bench.stopping``; ``python -m bench.learning`` prints the trade-off on the report
+(``python -m bench.tuning``; ``python -m bench.learning`` prints the trade-off on the report
 seeds, README "How the learner works"). It saves little: with 12 noisy answers few people are
 clear early, so a rule that keeps top-1 stops early for some and walks on for others.
 """
@@ -136,7 +136,7 @@ def _check_whole(name: str, value: object, low: int, high: int) -> None:
 
 NO_STOP = StopRule()
 #: ``stop: auto`` (measured: README, "How the learner works").
-AUTO_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=16)  # bench/stopping.py
+AUTO_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=16)  # bench/tuning.py
 STOP_KEYS = ("p_best", "expected_regret", "min_comparisons", "max_comparisons")
 
 

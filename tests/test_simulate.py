@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 from prefex_cli.cli.main import app
 from prefex_cli.errors import UsageError
+from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.stopping import StopRule
 from prefex_cli.simulate import SimulationConfig, check_weights, run_participant, simulate
 
@@ -207,3 +208,19 @@ def test_stopping_cuts_the_unstopped_run_where_the_rule_says_so() -> None:
         assert np.all(stopped.regret[k:] == stopped.regret[k - 1])  # frozen after the stop
         crossed = np.flatnonzero(full.p_best_preferred[1:] >= 0.12)
         assert k == (int(crossed[0]) + 2 if len(crossed) else 8)
+
+
+def test_an_observer_sees_the_learner_after_every_answer_and_changes_nothing() -> None:
+    config = SimulationConfig(participants=1, comparisons=4, model="linear", model_beta=5.0)
+    seen: list[tuple[int, int]] = []
+
+    def observe(learner: Learner) -> None:
+        # asking for the next pair early is what a stopping rule on the next answer does
+        seen.append((len(learner.history), learner.preferred_id()))
+        learner.next_query()
+
+    observed = run_participant(config, 2, observe)
+    plain = run_participant(config, 2)
+    assert [answers for answers, _ in seen] == [1, 2, 3, 4]
+    np.testing.assert_array_equal(observed.p_best_preferred, plain.p_best_preferred)
+    np.testing.assert_array_equal(observed.regret, plain.regret)

@@ -64,8 +64,11 @@ def _truth(config: SimulationConfig, index: int, features: NDArray[np.float64]) 
     return _Truth("ideal", preference.utilities(features), None, uniforms)
 
 
-def run_participant(config: SimulationConfig, index: int) -> ParticipantTrace:
-    """Simulate participant ``index`` of the study (deterministic in config.seed and index)."""
+def run_participant(
+    config: SimulationConfig, index: int, observe: Callable[[Learner], None] | None = None
+) -> ParticipantTrace:
+    """Simulate participant ``index`` of the study (deterministic in config.seed and index);
+    ``observe`` is called with the learner after each answer (a bench's extra columns)."""
     spec = config.protocol
     batch = generate_batch(
         spec.features, config.profile_count, participant_seed(config.seed, index, 0)
@@ -97,6 +100,8 @@ def run_participant(config: SimulationConfig, index: int) -> ParticipantTrace:
         columns["update_ms"].append(learner.last_update_ms)
         columns["query_ms"].append(learner.last_query_ms)
         _learner_columns(learner, columns)
+        if observe is not None:
+            observe(learner)
         if config.stop_rule.enabled and learner.stop_decision(config.comparison_count).stop:
             stopped_at = k + 1
     return ParticipantTrace(

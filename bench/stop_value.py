@@ -19,7 +19,7 @@ learner up to 20 comparisons (linear people, beta 5 known and inferred), like be
 the same choice criterion: the rule that reaches fixed-12's top-1 and regret on both
 conditions (mean over the seeds) in the fewest comparisons walked on average. The threshold
 rules are evaluated on the same participants for comparison. The runs are new simulations
-(the value is not in bench/studies.py's traces): about 1 s per participant and condition on
+(the value is not in bench/studies.py's traces): 1.3-1.8 s per participant and condition on
 one core; ``--cache DIR`` keeps them per condition, seed and participant range.
 
     python -m bench.stop_value [--quick] [--seeds 21,...] [--participants N] [--chunk N]
@@ -76,6 +76,8 @@ Columns = dict[str, NDArray[np.float64]]  # name -> (participants, K)
 
 
 def _participant(config: SimulationConfig, index: int) -> dict[str, list[float]]:
+    """One participant's columns; the value is computed on the linear belief (the default
+    learner's model, ``auto``, is the linear one)."""
     values: dict[str, list[float]] = {"kg": [], "kg_star": [], "can_change": []}
 
     def observe(learner: Learner) -> None:
@@ -307,7 +309,7 @@ def _held_out(runs: dict[str, list[Columns]], chunk: int) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", default=",".join(map(str, TUNING_SEEDS)))
-    parser.add_argument("--participants", type=int, default=100)
+    parser.add_argument("--participants", type=int, default=200)
     parser.add_argument("--chunk", type=int, default=100, help="participants per cache file")
     parser.add_argument("--cache", type=Path, default=None)
     parser.add_argument("--quick", action="store_true", help="4 participants on two seeds")

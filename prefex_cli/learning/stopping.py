@@ -9,11 +9,15 @@ thresholds it names is crossed by the preferred profile i*:
 
 and at the latest after ``max_comparisons`` (None: the protocol's ``comparisons``). Without a
 threshold (``stop: none``, the default) every planned comparison is walked. ``stop: auto`` is
-AUTO_STOP, the rule of a grid that reaches fixed-12's top-1 and regret with linear people (beta
-known and inferred) in the fewest comparisons on average, chosen on the tuning seeds
-(``python -m bench.tuning``; ``python -m bench.learning`` prints the trade-off on the report
-seeds, README "How the learner works"). It saves little: with 12 noisy answers few people are
-clear early, so a rule that keeps top-1 stops early for some and walks on for others.
+AUTO_STOP, the rule of a grid of 126 one-threshold rules that reaches fixed-12's top-1 and
+regret with linear people (beta known and inferred) in the fewest comparisons on average,
+chosen on the tuning seeds; ``python -m bench.learning`` prints the trade-off on the report
+seeds (README "How the learner works"). It saves little: with 12 noisy answers few people are
+clear early, so a rule that keeps top-1 stops early for some and walks on for others. Wider
+searches on the same seeds save about half a comparison more and no more: both thresholds
+together (``python -m bench.tuning``, 27,675 rules) and rules on the value of the next answer
+(value.py, ``python -m bench.stop_value``); neither reaches the issue's 10 comparisons, so
+AUTO_STOP is still the earlier choice.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ one line of JSON.
                            [--conditions linear_fixed,linear_inferred,ideal_inferred]
                            [--participants N] [--comparisons K] [--at K] [--jobs J]
                            [--cache DIR]
-                           [--linear-prior P] [--beta-prior LOW,HIGH]
+                           [--linear-prior P] [--beta-prior LOW,HIGH] [--prior-samples M]
                            [--acquisition SCHEDULE] [--quick]
 
 ``--quick``: 8 participants on seed 21, models linear and average (about 30 s).
@@ -72,6 +72,9 @@ def _parse() -> argparse.Namespace:
     parser.add_argument(
         "--acquisition", default=None, help="an acquisition or schedule (default: auto)"
     )
+    parser.add_argument(
+        "--prior-samples", type=int, default=None, help="particles (default: the protocol's)"
+    )
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
     args.at = args.comparisons if args.at is None else args.at
@@ -101,12 +104,14 @@ def main() -> None:
     if args.beta_prior is not None:
         low, high = (float(part) for part in args.beta_prior.split(","))
         spec = replace(spec, learning=replace(spec.learning, beta_prior=(low, high)))
+    if args.prior_samples is not None:
+        spec = replace(spec, learning=replace(spec.learning, prior_samples=args.prior_samples))
     started = time.perf_counter()
     print(
         f"{args.participants} participants x seeds {seeds}, figures after comparison {args.at} "
         f"(of {args.comparisons}), true beta 5, the learner's beta prior log-uniform over "
-        f"{list(spec.learning.beta_prior)} when it infers beta; mean over seeds (standard error "
-        "across seeds)\n"
+        f"{list(spec.learning.beta_prior)} when it infers beta, {spec.learning.prior_samples} "
+        "particles; mean over seeds (standard error across seeds)\n"
     )
     header = (
         "| participants | model | top-1 | regret (mean) | alignment (median) | "

@@ -22,7 +22,7 @@ rule it is and why.
    rate plus two binomial standard errors stays within 0.10 (the issue's bound, with a margin
    for the report seeds).
 
-    python -m bench.tuning [--seeds 21,...] [--participants N] [--jobs J] [--cache DIR]
+    python -m bench.tuning [--seeds 21,...] [--participants N] [--jobs J] [--cache DIR] [--quick]
 
 Ends with one line of JSON.
 """
@@ -244,7 +244,12 @@ def main() -> None:
     parser.add_argument("--participants", type=int, default=200)
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--cache", type=Path, default=None)
+    parser.add_argument(
+        "--quick", action="store_true", help="10 participants of seed 21 (a smoke run)"
+    )
     args = parser.parse_args()
+    if args.quick:
+        args.participants, args.seeds = 10, "21"
     seeds = [int(s) for s in args.seeds.split(",")]
     base = SimulationConfig(
         protocol=load_protocol(default_protocol_path()),

@@ -191,10 +191,20 @@ def _session_lines(i: Inspection) -> list[str]:
     if chain is None or len(chain.segments) == 1:
         return []
     state = "complete" if chain.complete else "not finished"
+    names = ", ".join(_as_named(path, i.path) for path in chain.paths)
     return [
-        f"Session:     {len(chain.segments)} segments ({', '.join(chain.paths)}); "
+        f"Session:     {len(chain.segments)} segments ({names}); "
         f"{len(chain.learning)} of {chain.planned} comparisons answered; {state}"
     ]
+
+
+def _as_named(path: str, inspected: str) -> str:
+    """A segment beside the inspected file named as that file was (``s1-2.mcap`` for
+    ``prefex inspect s1.mcap``, however the chain found it); any other as found."""
+    found, given = Path(path), Path(inspected)
+    if found.resolve().parent == given.resolve().parent:
+        return str(given.parent / found.name)
+    return path
 
 
 def _answer(answer: FinalAnswer) -> str:

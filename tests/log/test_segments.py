@@ -235,6 +235,21 @@ def test_a_segment_that_ended_its_session_is_its_last(tmp_path: Path, monkeypatc
     assert sorted(identified) == ["other.mcap", "s-2.mcap", "s.mcap"]  # the folder, searched
 
 
+@pytest.mark.parametrize("given", [0, 1, 2])
+def test_inspect_names_the_segments_as_the_file_was_named(
+    tmp_path: Path, monkeypatch, given: int
+) -> None:
+    """Found by its recorded link or by searching the folder, a segment beside the inspected
+    file is named as the user named that file (here relative to the current folder)."""
+    paths = _three(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    lines = inspect_module.inspection_lines(inspect_module.inspect_file(paths[given].name))
+    assert [line for line in lines if line.startswith("Session:")] == [
+        "Session:     3 segments (s.mcap, s-2.mcap, s-3.mcap); 4 of 3 comparisons answered; "
+        "complete"
+    ]
+
+
 def test_inspect_of_a_resumed_segment_reads_its_chain_without_numpy(tmp_path: Path) -> None:
     """A real ``prefex inspect`` of the middle segment: the chain's other segments are read as
     records, so the process imports no numpy (nor rich, nor the mcap package)."""

@@ -170,6 +170,9 @@ def test_resumed_segments_are_joined_on_the_host_clock(tmp_path: Path) -> None:
     # cycles across the cut are lost, the others agree
     assert a["pr_chosen_mean"] == pytest.approx(b["pr_chosen_mean"], rel=0.05)
     assert len(joined.analyzed) == 2
+    # a figure drawn from both segments names both (the SVG keeps its text as text)
+    svg = (tmp_path / "out" / "figures" / "fig6_pairs_S1.svg").read_text()
+    assert "Source: S1: s1.mcap + s1-resumed.mcap" in svg
 
 
 def _split(session, cut_ns: int, path_a: str, path_b: str):

@@ -132,9 +132,11 @@ def subjects_for(job: FigureJob, subjects: Sequence[SubjectMetrics]) -> list[Sub
 
 
 def source_names(subjects: Sequence[SubjectMetrics]) -> list[str]:
+    """``S1: s1.mcap + s1-2.mcap + s1-val.mcap`` per subject: every segment of its session
+    (a resumed session's data come from all of them), then its validation files."""
     names = []
     for s in subjects:
-        files = [f for f in (s.session_file, *s.validation_files) if f]
+        files = [f for f in (*(s.segments or (s.session_file,)), *s.validation_files) if f]
         names.append(f"{s.subject}: " + " + ".join(Path(f).name for f in files))
     return names
 

@@ -70,12 +70,16 @@ def next_answer_value(
         regret_after -= float(joint @ utility[:, chosen])
         p_best_after += float(joint[best == chosen].sum())
     regret_now = 1.0 - float(weights @ utility[:, choice])
+    one_step = regret_now - regret_after  # KG_1, the n = 1 term of KG(*)
     per_answer = max(
-        (regret_now - _regret_after_repeats(weights, p_a, score, utility, n)) / n
-        for n in range(1, REPEATS + 1)
+        one_step,
+        *(
+            (regret_now - _regret_after_repeats(weights, p_a, score, utility, n)) / n
+            for n in range(2, REPEATS + 1)
+        ),
     )
     return AnswerValue(
-        regret_reduction=regret_now - regret_after,
+        regret_reduction=one_step,
         p_best_gain=p_best_after - float(weights[best == choice].sum()),
         can_change=changes,
         regret_reduction_per_answer=per_answer,

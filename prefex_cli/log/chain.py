@@ -14,11 +14,11 @@ reads the same segments with their telemetry and joins them on one log-time axis
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
 
 from ..errors import SessionFileError
+from ..records.base import frozen
 from ..records.events import AnswerTaken
 from ..records.session import (
     FinalAnswer,
@@ -38,7 +38,7 @@ SEGMENT_GAP_NS = 1_000_000
 _Segment = TypeVar("_Segment", bound=SessionRecords)
 
 
-@dataclass(frozen=True)
+@frozen
 class SegmentIdentity:
     """What a file says of its place in a chain (read cheaply, without its telemetry)."""
 
@@ -180,7 +180,7 @@ def _identify_quietly(path: Path) -> SegmentIdentity | None:
         return None
 
 
-@dataclass(frozen=True)
+@frozen
 class SessionChain:
     """The segments of one session, in order (one segment for a session never interrupted)."""
 

@@ -9,9 +9,9 @@ them as time series (it plots one point per message). docs/session-format.md des
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
+from ..records.base import frozen
 from ..records.features import FEATURE_NAMES
 from ..records.session import SESSION_FORMAT_VERSION
 
@@ -66,7 +66,7 @@ LEGS = ("right", "left")
 UNKNOWN_UNTIL_STRIKE: tuple[str, ...] = ("phase_pct",)
 
 
-@dataclass(frozen=True)
+@frozen
 class ChannelSpec:
     """One channel: its topic, the name of its schema, and the JSON Schema itself."""
 

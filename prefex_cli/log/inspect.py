@@ -10,10 +10,10 @@ resume replays); an answer taken but lost before the learner recorded it is list
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import SessionFileError
+from ..records.base import frozen
 from ..records.events import (
     Abort,
     AnswerTaken,
@@ -36,7 +36,7 @@ from .reader import SUMMARY_TOPICS, records_from_scan
 from .scan import scan_file
 
 
-@dataclass(frozen=True)
+@frozen
 class Inspection:
     """The facts ``prefex inspect`` shows about one file and the session it belongs to."""
 

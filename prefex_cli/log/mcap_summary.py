@@ -24,6 +24,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import BinaryIO
 
+from ..records.base import frozen
+
 MAGIC = b"\x89MCAP0\r\n"
 
 
@@ -54,7 +56,7 @@ _CHUNK_HEAD = struct.Struct("<QQQII")  # start and end time, uncompressed size a
 _COUNT = struct.Struct("<HQ")  # a channel id and a u64 (message index offset, message count)
 
 
-@dataclass(frozen=True)
+@frozen
 class SchemaRecord:
     id: int
     name: str
@@ -62,7 +64,7 @@ class SchemaRecord:
     data: bytes
 
 
-@dataclass(frozen=True)
+@frozen
 class ChannelRecord:
     id: int
     schema_id: int
@@ -71,7 +73,7 @@ class ChannelRecord:
     metadata: dict[str, str]
 
 
-@dataclass(frozen=True)
+@frozen
 class ChunkEntry:
     """A Chunk Index: where the chunk is and which channels have messages in it."""
 
@@ -80,7 +82,7 @@ class ChunkEntry:
     channels: frozenset[int]  # empty when the writer wrote no message indexes
 
 
-@dataclass(frozen=True)
+@frozen
 class Statistics:
     message_start_time: int
     message_end_time: int
@@ -218,7 +220,7 @@ def header_record(data: bytes | memoryview, body: int) -> tuple[str, str]:
     return profile, library
 
 
-@dataclass(frozen=True)
+@frozen
 class ChunkRecord:
     """A Chunk's fields; ``records`` still compressed with ``compression``."""
 

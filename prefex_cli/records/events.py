@@ -9,11 +9,12 @@ is read as :class:`UnknownEvent` and kept as it is. docs/session-format.md secti
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 from ..answers import Answer
 from ..errors import RecordError
+from .base import frozen
 from .fields import decode, encode
 
 
@@ -67,13 +68,13 @@ class Reason(enum.StrEnum):
     LINK_LOST = "link_lost"
 
 
-@dataclass(frozen=True)
+@frozen
 class SessionStart:
     kind: str
     subject: str
 
 
-@dataclass(frozen=True)
+@frozen
 class PhaseStart:
     phase: Phase
     comparison: int  # 1-based; 0 for familiarization
@@ -81,7 +82,7 @@ class PhaseStart:
     attempt: int = 0
 
 
-@dataclass(frozen=True)
+@frozen
 class PhaseEnd:
     phase: Phase
     comparison: int
@@ -90,7 +91,7 @@ class PhaseEnd:
     outcome: PhaseOutcome = PhaseOutcome.COMPLETED
 
 
-@dataclass(frozen=True)
+@frozen
 class AnswerTaken:
     comparison: int
     pair: tuple[int, int]
@@ -98,7 +99,7 @@ class AnswerTaken:
     chosen_id: int | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class AnswerChanged:
     comparison: int
     previous: Answer
@@ -106,53 +107,53 @@ class AnswerChanged:
     chosen_id: int | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class Repeat:
     comparison: int
     reason: Reason
 
 
-@dataclass(frozen=True)
+@frozen
 class Pause:
     reason: Reason
     phase: Phase | None = None
     comparison: int | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class Resume:
     paused_s: float
 
 
-@dataclass(frozen=True)
+@frozen
 class Abort:
     reason: str
 
 
-@dataclass(frozen=True)
+@frozen
 class LinkLost:
     detail: str
 
 
-@dataclass(frozen=True)
+@frozen
 class LinkRestored:
     detail: str
     down_s: float
 
 
-@dataclass(frozen=True)
+@frozen
 class LinkTakenOver:
     """Another host took the device over (its address as the device reports it)."""
 
     other_host: str
 
 
-@dataclass(frozen=True)
+@frozen
 class DeviceFault:
     detail: str
 
 
-@dataclass(frozen=True)
+@frozen
 class DeviceLink:
     """The network client's own report (connected, lost, telemetry_gap, ...)."""
 
@@ -160,12 +161,12 @@ class DeviceLink:
     message: str
 
 
-@dataclass(frozen=True)
+@frozen
 class Error:
     message: str
 
 
-@dataclass(frozen=True)
+@frozen
 class ValidationTrial:
     index: int
     group: str
@@ -175,7 +176,7 @@ class ValidationTrial:
     order: str  # preferred_first | perturbed_first
 
 
-@dataclass(frozen=True)
+@frozen
 class ValidationResult:
     index: int
     group: str
@@ -184,7 +185,7 @@ class ValidationResult:
     preferred_chosen: bool | None = None  # None for "about equal"
 
 
-@dataclass(frozen=True)
+@frozen
 class SessionEnd:
     """A learning session: what it concluded; a validation: the outcome per group."""
 
@@ -199,7 +200,7 @@ class SessionEnd:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
+@frozen
 class LslClock:
     """How the session clock maps onto Lab Streaming Layer time (lsl/clock_map.py):
     LSL time = session time + ``lsl_minus_session_s``, and the streams it applies to."""
@@ -257,7 +258,7 @@ EVENT_DATA: dict[EventKind, type] = {
 KIND_OF: dict[type, EventKind] = {cls: kind for kind, cls in EVENT_DATA.items()}
 
 
-@dataclass(frozen=True)
+@frozen
 class UnknownEvent:
     """An event of a kind this prefex does not know: kept, never interpreted."""
 
@@ -265,7 +266,7 @@ class UnknownEvent:
     raw: dict[str, Any]
 
 
-@dataclass(frozen=True)
+@frozen
 class Event:
     """One thing that happened, at host log time ``time_ns`` (and device time if known)."""
 

@@ -10,10 +10,11 @@ a file written by prefex 0.1 (format 1) reads as it was written.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from typing import TYPE_CHECKING, Any
 
 from ..answers import Answer
+from .base import frozen
 from .events import AnswerChanged, AnswerTaken, Event, SessionEnd
 from .features import FEATURE_NAMES
 from .fields import decode, encode
@@ -42,7 +43,7 @@ class ExoKind(enum.StrEnum):
     TCP = "tcp"
 
 
-@dataclass(frozen=True)
+@frozen
 class ProfileRecord:
     """A torque profile as files hold it: six features (Nm, %GC), its id and a label.
 
@@ -67,7 +68,7 @@ class ProfileRecord:
         return dict(zip(FEATURE_NAMES, self.features, strict=True))
 
 
-@dataclass(frozen=True)
+@frozen
 class Seeds:
     """Every random choice of a session flows from these (None: not used by this kind)."""
 
@@ -78,7 +79,7 @@ class Seeds:
     validation: int | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class ExoRecord:
     """The exoskeleton as run: the simulator or a networked device, and what it reported."""
 
@@ -88,7 +89,7 @@ class ExoRecord:
     key_file: str | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class ParticipantRecord:
     """Who answered: ``interactive`` (the experimenter's keys) or a simulated model.
 
@@ -109,7 +110,7 @@ class ParticipantRecord:
         return self.kind != "interactive"
 
 
-@dataclass(frozen=True)
+@frozen
 class LearnerRecord:
     """How the learner ran: the resolved acquisition schedule, and what a newer learner adds."""
 
@@ -117,7 +118,7 @@ class LearnerRecord:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
+@frozen
 class SegmentRecord:
     """Where this file sits in its session's chain of segments.
 
@@ -134,7 +135,7 @@ class SegmentRecord:
     previous_end_ns: int | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class ValidationSource:
     """In a validation file: the session validated and the profile it preferred."""
 
@@ -148,7 +149,7 @@ class ValidationSource:
     incomplete_allowed: bool = False
 
 
-@dataclass(frozen=True)
+@frozen
 class SessionMetadata:
     """What a session (or validation) is: the /prefex/metadata message, first in the file."""
 
@@ -216,13 +217,13 @@ def _with_id(key: str, record: ProfileRecord) -> ProfileRecord:
     return replace(record, id=int(key))
 
 
-@dataclass(frozen=True)
+@frozen
 class TopProfile:
     id: int
     p_best: float
 
 
-@dataclass(frozen=True)
+@frozen
 class FitRecord:
     """The learner's fit check after an answer: ``misfit`` when the answers do not fit the
     model in use, the Bayes factor of the other reward family against it, the threshold it is
@@ -236,7 +237,7 @@ class FitRecord:
     message: str
 
 
-@dataclass(frozen=True)
+@frozen
 class StopRecord:
     """The stopping rule's decision after ``comparisons`` answers, and why."""
 
@@ -245,7 +246,7 @@ class StopRecord:
     comparisons: int
 
 
-@dataclass(frozen=True)
+@frozen
 class LearningRecord:
     """The belief after an answer (/prefex/learning): one per answer, flushed and fsync'ed.
 
@@ -303,7 +304,7 @@ class LearningRecord:
         return None
 
 
-@dataclass(frozen=True)
+@frozen
 class FinalAnswer:
     """The last word on one comparison: its answer event, or the answer it was changed to."""
 
@@ -324,7 +325,7 @@ def _whole(value: object) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-@dataclass(frozen=True)
+@frozen
 class SessionRecords:
     """What one session or validation file (or a chain of segments) records apart from its
     telemetry and motion capture: the metadata, the events, the learning records (what
@@ -372,7 +373,7 @@ class SessionRecords:
         return ends[-1] if ends else None
 
 
-@dataclass(frozen=True)
+@frozen
 class SessionData(SessionRecords):
     """Everything read back from one session or validation file (or a chain of segments): its
     records, and all its telemetry (``n`` samples) and motion capture (``m`` frames) as single

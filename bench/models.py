@@ -13,7 +13,8 @@ one line of JSON.
                            [--conditions linear_fixed,linear_inferred,ideal_inferred]
                            [--participants N] [--comparisons K] [--at K] [--jobs J]
                            [--cache DIR]
-                           [--linear-prior P] [--beta-prior LOW,HIGH] [--prior-samples M]
+                           [--beta B] [--linear-prior P] [--beta-prior LOW,HIGH]
+                           [--prior-samples M]
                            [--acquisition SCHEDULE] [--quick]
 
 ``--quick``: 8 participants on seed 21, models linear and average (about 30 s).
@@ -64,6 +65,9 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--cache", type=Path, default=None)
     parser.add_argument("--linear-prior", type=float, default=None)
     parser.add_argument(
+        "--beta", type=float, default=5.0, help="the participants' true rationality (default 5)"
+    )
+    parser.add_argument(
         "--beta-prior",
         default=None,
         metavar="LOW,HIGH",
@@ -109,8 +113,8 @@ def main() -> None:
     started = time.perf_counter()
     print(
         f"{args.participants} participants x seeds {seeds}, figures after comparison {args.at} "
-        f"(of {args.comparisons}), true beta 5, the learner's beta prior log-uniform over "
-        f"{list(spec.learning.beta_prior)} when it infers beta, {spec.learning.prior_samples} "
+        f"(of {args.comparisons}), true beta {args.beta:g}, the learner's beta prior log-uniform "
+        f"over {list(spec.learning.beta_prior)} when it infers beta, {spec.learning.prior_samples} "
         "particles; mean over seeds (standard error across seeds)\n"
     )
     header = (
@@ -124,6 +128,7 @@ def main() -> None:
             protocol=spec,
             participants=args.participants,
             comparisons=args.comparisons,
+            beta=args.beta,
             model=model,
             linear_prior=args.linear_prior,
             acquisition=args.acquisition,

@@ -406,6 +406,9 @@ def test_server_killed_then_restarted(tmp_path: Path) -> None:
             exo.rearm()
             assert exo.link_state() is LinkState.OK
             exo.set_assistance(True)
+            # the restart shows in the hello (the device clock went back) or, when the new
+            # device's clock has passed the old one's by then, in its first telemetry
+            collect_telemetry(exo, lambda got: len(got) > 0)
             kinds = [event.kind for event in exo.drain_events()]
             assert {"lost", "reconnected"} <= set(kinds)
             assert "device_restarted" in kinds or "telemetry_gap" in kinds

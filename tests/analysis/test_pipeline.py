@@ -173,6 +173,12 @@ def test_resumed_segments_are_joined_on_the_host_clock(tmp_path: Path) -> None:
     # a figure drawn from both segments names both (the SVG keeps its text as text)
     svg = (tmp_path / "out" / "figures" / "fig6_pairs_S1.svg").read_text()
     assert "Source: S1: s1.mcap + s1-resumed.mcap" in svg
+    # and so do the tables and the report
+    rows = (tmp_path / "out" / "tables" / "power_ratio.csv").read_text().splitlines()
+    assert rows[1].endswith(",s1.mcap + s1-resumed.mcap"), rows
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "| s1.mcap + s1-resumed.mcap |" in report
+    assert f"Session file: {segments / 's1.mcap'} + {segments / 's1-resumed.mcap'};" in report
 
 
 def _split(session, cut_ns: int, path_a: str, path_b: str):

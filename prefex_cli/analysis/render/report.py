@@ -187,12 +187,17 @@ def _pr_sentence(subjects: Sequence[SubjectMetrics]) -> str:
     )
 
 
+def _session_files(s: SubjectMetrics) -> tuple[str, ...]:
+    """Every segment of the subject's session, in order (none without a session)."""
+    return s.segments or ((s.session_file,) if s.session_file else ())
+
+
 def _subject(s: SubjectMetrics) -> list[Block]:
     blocks = [
         Block("heading", f"Subject {s.subject}"),
         Block(
             "paragraph",
-            f"Session file: {s.session_file or 'none'}; validation: "
+            f"Session file: {' + '.join(_session_files(s)) or 'none'}; validation: "
             f"{', '.join(s.validation_files) or 'none'}; motion capture: "
             f"{s.mocap_source}; stance/swing from {s.stance_swing_source}.",
         ),

@@ -1,7 +1,8 @@
 """The report's tables as rows (for HTML and Markdown) and as CSV files in ``tables/``.
 
 Column names carry their units (``_nm``, ``_pct``, ``_ms``; ratios are unitless); each
-per-subject row names its source file. Missing values are empty cells.
+per-subject row names its source files (every segment of a resumed session). Missing values
+are empty cells.
 """
 
 from __future__ import annotations
@@ -26,11 +27,11 @@ def feature_column(name: str) -> str:
 
 
 def source(s: SubjectMetrics) -> str:
-    return (
-        Path(s.session_file).name
-        if s.session_file
-        else "; ".join(Path(v).name for v in s.validation_files)
-    )
+    """The session's files (every segment of a resumed one: ``s1.mcap + s1-2.mcap``), or the
+    validation files of a subject without a session."""
+    if s.session_file:
+        return " + ".join(Path(f).name for f in (s.segments or (s.session_file,)))
+    return "; ".join(Path(v).name for v in s.validation_files)
 
 
 def build_tables(

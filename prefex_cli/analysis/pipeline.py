@@ -12,9 +12,12 @@ with a warning. The outputs are written when at least one subject could be analy
 
 Subjects and then figures are processed in process pools (``workers``, default: the CPU count
 up to 4; 1 runs everything in this process), one subject's telemetry in memory per worker.
-While the first pool reads the sessions this process loads the drawing code (matplotlib), and
-the figures' pool is forked after that, so no worker loads it again and none of the reading
-waits for it.
+While the first pool reads the sessions this process loads the drawing code (matplotlib) and
+forks the figures' pool after that, so no worker loads it again and none of the reading waits
+for it. It then reads every subject's records alone (no telemetry: milliseconds) and sends the
+figures drawn from them alone to that pool (render/plan.py ``draw_ahead``), so they are drawn
+while the telemetry is still being read; each is kept only if the full analysis gives the same
+records.
 """
 
 from __future__ import annotations
@@ -30,7 +33,15 @@ from pathlib import Path
 
 from .group import group_metrics
 from .inputs import FileInfo, SubjectFiles, collect_files, group_files, identify
-from .render.plan import figure_jobs, render_figures, warm_up
+from .render.plan import (
+    DrawnAhead,
+    FigureJob,
+    discard,
+    draw_ahead,
+    figure_jobs,
+    render_figures,
+    warm_up,
+)
 from .render.report import build_report, render_html, render_markdown
 from .render.tables import build_tables, write_tables
 from .subject import SubjectMetrics
@@ -96,19 +107,22 @@ def analyze_paths(
     ]
     tracker.total = len(files) + len(groups) + 2 * len(groups) + 5 + 1
     with ExitStack() as stack:
-        outcomes = _analyze(groups, recordings, _executor(stack, workers, len(groups)), tracker)
-    subjects = [o.metrics for o in outcomes if o.metrics is not None]
-    problems += [p for o in outcomes for p in o.problems]
-    warnings += [w for o in outcomes for w in o.warnings]
-    analyzed = tuple(f for o in outcomes for f in o.files)
-    if not subjects:
-        tracker.finish("nothing to analyze")
-        return AnalysisResult(out_dir, (), analyzed, _lines(problems), tuple(warnings))
-    jobs = len(figure_jobs(subjects))
-    tracker.total = tracker.done + jobs + 1
-    with ExitStack() as stack:  # forked now, the figures' workers have the drawing code loaded
-        executor = _executor(stack, workers, jobs)
-        result = _write_outputs(subjects, out_dir, analyzed, problems, warnings, executor, tracker)
+        readers = _executor(stack, workers, len(groups))
+        painters, outcomes, ahead = _analyze(
+            groups, recordings, readers, stack, workers, tracker, out_dir / "figures"
+        )
+        subjects = [o.metrics for o in outcomes if o.metrics is not None]
+        problems += [p for o in outcomes for p in o.problems]
+        warnings += [w for o in outcomes for w in o.warnings]
+        analyzed = tuple(f for o in outcomes for f in o.files)
+        if not subjects:
+            discard(ahead.values())
+            tracker.finish("nothing to analyze")
+            return AnalysisResult(out_dir, (), analyzed, _lines(problems), tuple(warnings))
+        tracker.total = tracker.done + len(figure_jobs(subjects)) + 1
+        result = _write_outputs(
+            subjects, out_dir, analyzed, problems, warnings, painters, tracker, ahead
+        )
     tracker.finish("report written")
     return result
 
@@ -116,29 +130,42 @@ def analyze_paths(
 def _analyze(
     groups: dict[str, SubjectFiles],
     recordings: tuple[Mapping[str, Path], Mapping[str, Path], XdfOptions | None],
-    executor: Executor | None,
+    readers: Executor | None,
+    stack: ExitStack,
+    workers: int | None,
     tracker: _Tracker,
-) -> list[SubjectOutcome]:
+    figures_dir: Path,
+) -> tuple[Executor | None, list[SubjectOutcome], dict[FigureJob, DrawnAhead]]:
+    """Each subject's outcome, read in ``readers`` if given. Meanwhile this process loads the
+    drawing code, forks the figures' pool (its workers inherit it) and sends it the figures of
+    the records alone (render/plan.py): they are drawn while the telemetry is read."""
     mvnx, xdf, options = recordings
     jobs = [
         (files, (_path(mvnx, s), _path(xdf, s), options if s in xdf else None))
         for s, files in groups.items()
     ]
-    if executor is None:
+    if readers is None:
         outcomes = []
         for files, recording in jobs:
             outcomes.append(analyze_subject_files(files, *recording))
             tracker.step(f"analyzed {files.subject}")
-        return outcomes
+        return None, outcomes, {}
     futures = [
-        executor.submit(analyze_subject_files, files, *recording) for files, recording in jobs
+        readers.submit(analyze_subject_files, files, *recording) for files, recording in jobs
     ]
     warm_up()  # matplotlib loads here while the workers read, not in every figure worker
+    painters = _executor(stack, workers, len(groups))
+    early = [analyze_subject_files(files, None, telemetry=False).metrics for files, _ in jobs]
+    known = [metrics for metrics in early if metrics is not None]
+    ahead = {}
+    if painters is not None and known:
+        figures_dir.mkdir(parents=True, exist_ok=True)
+        ahead = draw_ahead(known, group_metrics(known), figures_dir, painters)
     outcomes = []
     for (files, _), future in zip(jobs, futures, strict=True):
         outcomes.append(future.result())
         tracker.step(f"analyzed {files.subject}")
-    return outcomes
+    return painters, outcomes, ahead
 
 
 def _write_outputs(
@@ -149,11 +176,17 @@ def _write_outputs(
     warnings: list[str],
     executor: Executor | None,
     tracker: _Tracker,
+    ahead: dict[FigureJob, DrawnAhead],
 ) -> AnalysisResult:
     out_dir.mkdir(parents=True, exist_ok=True)
     group = group_metrics(subjects)
     figures, failed = render_figures(
-        subjects, group, out_dir / "figures", lambda label: tracker.step(f"drew {label}"), executor
+        subjects,
+        group,
+        out_dir / "figures",
+        lambda label: tracker.step(f"drew {label}"),
+        executor,
+        ahead,
     )
     warnings = [*warnings, *failed]
     tables = write_tables(build_tables(subjects, group), out_dir / "tables")

@@ -21,11 +21,13 @@ from .reader import read_session
 
 
 def read_joined(
-    path: str | Path | Sequence[str | Path], *, search: bool = True
+    path: str | Path | Sequence[str | Path], *, search: bool = True, telemetry: bool = True
 ) -> tuple[SessionData, tuple[str, ...]]:
-    """The session a file (or the given files) belongs to, with its telemetry, joined
-    (:func:`joined`); ``search`` and several paths as log/chain.py's ``segment_paths``."""
-    return joined([read_session(p) for p in segment_paths(path, search=search)])
+    """The session a file (or the given files) belongs to, with its telemetry unless
+    ``telemetry=False``, joined (:func:`joined`); ``search`` and several paths as
+    log/chain.py's ``segment_paths``."""
+    paths = segment_paths(path, search=search)
+    return joined([read_session(p, telemetry=telemetry) for p in paths])
 
 
 def joined(segments: Iterable[SessionData]) -> tuple[SessionData, tuple[str, ...]]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import socket
+import struct
 import threading
 import time
 from dataclasses import replace
@@ -19,7 +20,7 @@ from prefex_cli.errors import AuthenticationError, DeviceError, LinkLost, UsageE
 from prefex_cli.exo.device import LinkState
 from prefex_cli.exo.link import auth
 from prefex_cli.exo.link.capabilities import device_hello
-from prefex_cli.exo.link.channel import new_channel
+from prefex_cli.exo.link.channel import new_channel, open_host_channel
 from prefex_cli.exo.link.client import NetworkExo, default_host_name, parse_address
 from prefex_cli.exo.link.clock_sync import ClockOffsetFilter, round_trip
 from prefex_cli.exo.link.messages import SAMPLE_DTYPE, Auth, Hello, StateReason
@@ -122,6 +123,24 @@ def test_an_unreachable_device() -> None:
         NetworkExo(f"tcp://127.0.0.1:{port}", KEY, DEMO, RealClock())
     assert str(caught.value) == (
         f"cannot reach the exoskeleton at tcp://127.0.0.1:{port} (connection refused)"
+    )
+
+
+def test_a_device_that_resets_the_connection_while_connecting_is_one_device_error() -> None:
+    """A device restarting as the host reconnects resets the half-open connection: the
+    handshake's first write fails, and that is a DeviceError the reconnect loop retries, not
+    an OSError that ends the link thread (seen once in CI: the session then hung)."""
+    with socket.create_server(("127.0.0.1", 0)) as listener:
+        host_end = socket.create_connection(listener.getsockname())
+        device_end, _ = listener.accept()
+        device_end.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        device_end.close()  # linger 0: a reset, not a clean close
+        time.sleep(0.1)
+        with host_end, pytest.raises(DeviceError) as caught:
+            open_host_channel(host_end, KEY, "tcp://127.0.0.1:9", "lab", time.monotonic, 1.0)
+    assert str(caught.value) == (
+        "the connection to the exoskeleton at tcp://127.0.0.1:9 failed while connecting "
+        "(connection reset by peer)"
     )
 
 

@@ -152,7 +152,25 @@ def open_host_channel(
     now_s: Callable[[], float],
     timeout_s: float,
 ) -> HostHandshake:
-    """Run the host side of the handshake; AuthenticationError if the device lacks the key."""
+    """Run the host side of the handshake; AuthenticationError if the device lacks the key,
+    DeviceError for anything else, a connection the device resets among them."""
+    try:
+        return _host_handshake(sock, key, peer, host_name, now_s, timeout_s)
+    except OSError as exc:  # the device went away mid-handshake (a restart, a reset)
+        reason = (exc.strerror or str(exc) or type(exc).__name__).lower()
+        raise DeviceError(
+            f"the connection to the exoskeleton at {peer} failed while connecting ({reason})"
+        ) from None
+
+
+def _host_handshake(
+    sock: socket.socket,
+    key: bytes,
+    peer: str,
+    host_name: str,
+    now_s: Callable[[], float],
+    timeout_s: float,
+) -> HostHandshake:
     channel = new_channel(sock, key, peer)
     nonce = auth.new_nonce()
     _, hello_frame = channel.encode(Hello(nonce, host_name))

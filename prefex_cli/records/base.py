@@ -23,41 +23,49 @@ class _Layout(NamedTuple):
     """A record class's fields, as its shared methods need them."""
 
     init: tuple[dataclasses.Field[Any], ...]  # the __init__ arguments, in order
+    accepted: frozenset[str]  # their names
     names: tuple[str, ...]  # every field: equality and hash
     shown: tuple[str, ...]  # the repr's fields
+    post_init: bool  # the class has a __post_init__
 
 
 _LAYOUTS: dict[type, _Layout] = {}
+_ABSENT = object()
 
 
 def _init(self: Any, *args: Any, **kwargs: Any) -> None:
     cls = type(self)
     layout = _LAYOUTS[cls]
+    if args:
+        kwargs = _as_keywords(cls.__qualname__, layout, args, kwargs)
+    if not kwargs.keys() <= layout.accepted:
+        unexpected = next(name for name in kwargs if name not in layout.accepted)
+        raise TypeError(f"{cls.__qualname__}() got an unexpected argument {unexpected!r}")
+    for field in layout.init:
+        value = kwargs.get(field.name, _ABSENT)
+        if value is _ABSENT:
+            if field.default is not dataclasses.MISSING:
+                value = field.default
+            elif field.default_factory is not dataclasses.MISSING:
+                value = field.default_factory()
+            else:
+                raise TypeError(f"{cls.__qualname__}() missing required argument {field.name!r}")
+        object.__setattr__(self, field.name, value)
+    if layout.post_init:
+        self.__post_init__()
+
+
+def _as_keywords(
+    name: str, layout: _Layout, args: tuple[Any, ...], kwargs: dict[str, Any]
+) -> dict[str, Any]:
+    """The positional arguments named after the fields, merged with the keyword ones."""
     if len(args) > len(layout.init):
-        raise TypeError(
-            f"{cls.__qualname__}() takes {len(layout.init)} arguments but {len(args)} were given"
-        )
-    for name in kwargs:
-        if name not in layout.names:
-            raise TypeError(f"{cls.__qualname__}() got an unexpected argument {name!r}")
-    for index, field in enumerate(layout.init):
-        name = field.name
-        if index < len(args):
-            if name in kwargs:
-                raise TypeError(f"{cls.__qualname__}() got multiple values for argument {name!r}")
-            value = args[index]
-        elif name in kwargs:
-            value = kwargs[name]
-        elif field.default is not dataclasses.MISSING:
-            value = field.default
-        elif field.default_factory is not dataclasses.MISSING:
-            value = field.default_factory()
-        else:
-            raise TypeError(f"{cls.__qualname__}() missing required argument {name!r}")
-        object.__setattr__(self, name, value)
-    post_init = getattr(self, "__post_init__", None)
-    if post_init is not None:
-        post_init()
+        raise TypeError(f"{name}() takes {len(layout.init)} arguments but {len(args)} were given")
+    merged = {field.name: value for field, value in zip(layout.init, args, strict=False)}
+    for key in kwargs:
+        if key in merged:
+            raise TypeError(f"{name}() got multiple values for argument {key!r}")
+    return merged | kwargs
 
 
 def _values(record: Any) -> tuple[Any, ...]:
@@ -107,10 +115,13 @@ def frozen(cls: T) -> T:
     fields = dataclasses.fields(cls)
     if undocumented:
         cls.__doc__ = f"{cls.__name__}({', '.join(field.name for field in fields)})"
+    init = tuple(field for field in fields if field.init)
     _LAYOUTS[cls] = _Layout(
-        tuple(field for field in fields if field.init),
+        init,
+        frozenset(field.name for field in init),
         tuple(field.name for field in fields),
         tuple(field.name for field in fields if field.repr),
+        hasattr(cls, "__post_init__"),
     )
     for name, method in _METHODS.items():
         if name not in cls.__dict__:  # a record's own method stays

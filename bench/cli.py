@@ -28,9 +28,11 @@ its reading.
 Files are the synthetic subjects of bench/analysis.py (the paper's protocol: 12 comparisons,
 600 s of 500 Hz telemetry and 100 Hz motion capture, and a validation file), cached in the temp
 folder. Bytecode is compiled first and the processes run without PYTHONDONTWRITEBYTECODE, as an
-installed prefex does. ``--quick`` takes 3 repeats and leaves out the 32-subject row (about a
-minute with the files cached; the first run writes 8 subjects, about 30 s; the full run writes
-32, about 2 minutes more, and takes 5 repeats). Prints a table and ends with one line of JSON.
+installed prefex does. The start-up rows (about 0.1 s a run, where a few milliseconds of noise
+move a ratio by 10 %) run STARTUP_RUNS times in each repeat. ``--quick`` takes 3 repeats and
+leaves out the 32-subject row (about a minute with the files cached; the first run writes 8
+subjects, about 30 s; the full run writes 32, about 2 minutes more, and takes 5 repeats).
+Prints a table and ends with one line of JSON.
 """
 
 from __future__ import annotations
@@ -56,6 +58,9 @@ ROOT = Path(__file__).resolve().parents[1]
 BLAS_BASE = "imports, one BLAS thread (as prefex)"
 FLOOR = "floor: typer, numpy, one BLAS thread"
 SERIAL = "analyze: one session, --workers 1"
+#: Runs per repeat of the rows that take about 0.1 s (imports, --help, protocol check, inspect):
+#: their ratios move by 10 % with a few milliseconds of noise, and more runs cost little.
+STARTUP_RUNS = 4
 
 
 @dataclass
@@ -66,6 +71,7 @@ class Row:
     cleanup: Path | None = None  # an output folder removed before each run
     environment: dict[str, str] = field(default_factory=dict)  # set for this row only
     cpu_seconds: list[float] = field(default_factory=list)  # user + system, process tree
+    runs: int = 1  # runs per repeat (the start-up rows: STARTUP_RUNS)
 
     @property
     def median(self) -> float:
@@ -121,13 +127,18 @@ def rows(out: Path, quick: bool) -> list[Row]:
     one_subject = [str(p) for p in subject_files(1)]
     read = [py, "-m", "bench.cli", "--read"]
     one_thread = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    short = STARTUP_RUNS
     table = [
-        Row("imports: typer, rich, numpy", [py, "-c", "import typer, rich, numpy"]),
-        Row(BLAS_BASE, [py, "-c", "import typer, rich, numpy"], environment=one_thread),
-        Row(FLOOR, [py, "-c", "import typer, numpy"], environment=one_thread),
-        Row("prefex --help", [*prefex, "--help"]),
-        Row("prefex protocol check", [*prefex, "protocol", "check", "protocols/demo.yaml"]),
-        Row("prefex inspect (full session)", [*prefex, "inspect", session]),
+        Row("imports: typer, rich, numpy", [py, "-c", "import typer, rich, numpy"], runs=short),
+        Row(BLAS_BASE, [py, "-c", "import typer, rich, numpy"], environment=one_thread, runs=short),
+        Row(FLOOR, [py, "-c", "import typer, numpy"], environment=one_thread, runs=short),
+        Row("prefex --help", [*prefex, "--help"], runs=short),
+        Row(
+            "prefex protocol check",
+            [*prefex, "protocol", "check", "protocols/demo.yaml"],
+            runs=short,
+        ),
+        Row("prefex inspect (full session)", [*prefex, "inspect", session], runs=short),
         Row("read: one session", [*read, session]),
         Row("read: one subject (2 files)", [*read, *one_subject]),
     ]
@@ -148,9 +159,10 @@ def measure(table: list[Row], repeats: int) -> None:
         _run(row, env)
     for _ in range(repeats):
         for row in table:
-            seconds, cpu_seconds = _run(row, env)
-            row.seconds.append(seconds)
-            row.cpu_seconds.append(cpu_seconds)
+            for _ in range(row.runs):
+                seconds, cpu_seconds = _run(row, env)
+                row.seconds.append(seconds)
+                row.cpu_seconds.append(cpu_seconds)
 
 
 def _run(row: Row, env: dict[str, str]) -> tuple[float, float]:
@@ -237,7 +249,10 @@ def main() -> None:
         measure(table, repeats)
     by = {row.name: row for row in table}
     load = os.getloadavg()[0]
-    print(f"{os.cpu_count()} CPUs, load average {load:.1f}; {repeats} repeats, seconds")
+    print(
+        f"{os.cpu_count()} CPUs, load average {load:.1f}; {repeats} repeats (the start-up rows "
+        f"{STARTUP_RUNS} runs each), seconds"
+    )
     print(f"{'process':<42} {'median':>8} {'min':>8} {'CPU':>8}")
     for row in table:
         print(f"{row.name:<42} {row.median:>8.3f} {row.best:>8.3f} {row.cpu:>8.3f}")

@@ -155,43 +155,32 @@ def open_host_channel(
     """Run the host side of the handshake; AuthenticationError if the device lacks the key,
     DeviceError for anything else, a connection the device resets among them."""
     try:
-        return _host_handshake(sock, key, peer, host_name, now_s, timeout_s)
+        channel = new_channel(sock, key, peer)
+        nonce = auth.new_nonce()
+        _, hello_frame = channel.encode(Hello(nonce, host_name))
+        sent_s = now_s()
+        channel.sock.sendall(hello_frame)
+        frame, device = _host_expect(channel, MessageType.DEVICE_HELLO, timeout_s)
+        received_s = now_s()
+        device = cast(DeviceHello, device)
+        keys = auth.session_keys(key, nonce, device.nonce)
+        digest = auth.transcript(hello_frame, frame.raw)
+        channel.encoder.key = keys.host_to_device
+        channel.decoder.key = keys.device_to_host
+        channel.send(Auth(auth.host_proof(key, digest)))
+        _, answer = _host_expect(channel, MessageType.AUTH, timeout_s)
+        answer = cast(Auth, answer)
+        if not auth.proofs_match(auth.device_proof(key, digest), answer.proof):
+            raise AuthenticationError(
+                f"the exoskeleton at {peer} could not prove it holds the key "
+                "(check --key-file on both sides)"
+            )
+        return HostHandshake(channel, device, sent_s, received_s)
     except OSError as exc:  # the device went away mid-handshake (a restart, a reset)
         reason = (exc.strerror or str(exc) or type(exc).__name__).lower()
         raise DeviceError(
             f"the connection to the exoskeleton at {peer} failed while connecting ({reason})"
         ) from None
-
-
-def _host_handshake(
-    sock: socket.socket,
-    key: bytes,
-    peer: str,
-    host_name: str,
-    now_s: Callable[[], float],
-    timeout_s: float,
-) -> HostHandshake:
-    channel = new_channel(sock, key, peer)
-    nonce = auth.new_nonce()
-    _, hello_frame = channel.encode(Hello(nonce, host_name))
-    sent_s = now_s()
-    channel.sock.sendall(hello_frame)
-    frame, device = _host_expect(channel, MessageType.DEVICE_HELLO, timeout_s)
-    received_s = now_s()
-    device = cast(DeviceHello, device)
-    keys = auth.session_keys(key, nonce, device.nonce)
-    digest = auth.transcript(hello_frame, frame.raw)
-    channel.encoder.key = keys.host_to_device
-    channel.decoder.key = keys.device_to_host
-    channel.send(Auth(auth.host_proof(key, digest)))
-    _, answer = _host_expect(channel, MessageType.AUTH, timeout_s)
-    answer = cast(Auth, answer)
-    if not auth.proofs_match(auth.device_proof(key, digest), answer.proof):
-        raise AuthenticationError(
-            f"the exoskeleton at {peer} could not prove it holds the key "
-            "(check --key-file on both sides)"
-        )
-    return HostHandshake(channel, device, sent_s, received_s)
 
 
 def _host_expect(channel: Channel, wanted: MessageType, timeout_s: float) -> tuple[Frame, Message]:

@@ -169,7 +169,8 @@ def render_figures(
         if job in ahead
         and ahead[job].views == tuple(record_view(s) for s in subjects_for(job, subjects))
     }
-    # the figures drawn ahead and not kept finish first: their files are written once
+    # those drawn ahead and not kept finish and lose their files before any is drawn again
+    # (the group figures among RECORD_KINDS read no group statistics: the views cover them)
     discard([early for job, early in ahead.items() if job not in kept])
     results: list[Drawn] = []
     if executor is None:

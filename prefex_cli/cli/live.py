@@ -99,8 +99,9 @@ class LiveDisplay:
             (self.info.phase, self.info.comparison, self.info.attempt)
             == (info.phase, info.comparison, info.attempt)
         )
+        # the phase's own prompt comes in the same frame as its header (re-shown after a pause)
+        self.prompt_text = info.prompt
         if not same_phase:  # a new phase: what belonged to the last one goes
-            self.prompt_text = None
             self.notices.clear()
             if self.answer is not None and self.answer.comparison != info.comparison:
                 self.answer = None

@@ -7,9 +7,10 @@ sessions use :class:`NullObserver` and :class:`ScriptedKeys` or no input at all.
 What the display is told, and how long it holds:
 
 - ``phase_started``: a new phase (or the same phase again, its deadlines moved after a pause);
-  the prompt and the notices of the previous phase go.
-- ``prompt``: what is expected of the people now ("Ask the participant: A or B?"); it belongs to
-  the phase and goes when the phase ends.
+  the prompt and the notices of the previous phase go, and the phase's own prompt
+  (``PhaseInfo.prompt``, "Ask the participant: A or B?") comes with it, in the same frame.
+- ``prompt``: what is expected of the people now, when it changes within the phase (a pause, a
+  lost link); it goes when the phase ends.
 - ``notice``: a one-off line (a key that does nothing, a link event); it also goes with its
   phase.
 - ``paused``: the session clock stopped (assistance off) or running again; while paused the
@@ -20,7 +21,7 @@ from __future__ import annotations
 
 import enum
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from ..exo.device import LinkState
@@ -67,6 +68,7 @@ class PhaseInfo:
     ends_s: float
     attempt: int = 0
     session_ends_s: float | None = None  # when the whole session should end (an estimate)
+    prompt: str | None = None  # what is expected of the people for the length of the phase
 
     @property
     def words(self) -> str:
@@ -75,17 +77,7 @@ class PhaseInfo:
     def moved(self, by_s: float) -> PhaseInfo:
         """The same phase with its deadlines moved later (after a pause)."""
         ends = None if self.session_ends_s is None else self.session_ends_s + by_s
-        return PhaseInfo(
-            self.phase,
-            self.title,
-            self.comparison,
-            self.total,
-            self.profile_label,
-            self.starts_s,
-            self.ends_s + by_s,
-            self.attempt,
-            ends,
-        )
+        return replace(self, ends_s=self.ends_s + by_s, session_ends_s=ends)
 
 
 @dataclass(frozen=True)
@@ -176,6 +168,8 @@ class RecordingObserver(NullObserver):
 
     def phase_started(self, info: PhaseInfo) -> None:
         self.phases.append(info)
+        if info.prompt is not None:
+            self.prompts.append(info.prompt)
 
     def paused(self, paused: bool, now_s: float) -> None:
         self.pauses.append(paused)

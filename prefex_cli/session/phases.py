@@ -158,8 +158,8 @@ class PhaseDriver:
         (the display then says why). ``prompt`` is shown for the length of the phase.
         """
         now = self.clock.now_s()
-        info = replace(info, starts_s=now, ends_s=now + duration_s)
-        self._show(info, prompt)
+        info = replace(info, starts_s=now, ends_s=now + duration_s, prompt=prompt)
+        self.observer.phase_started(info)
         start = PhaseStart(info.phase, info.comparison, profile_id, info.attempt)
         self.event(start)
         failpoint(f"phase:{info.phase}:{info.comparison}")
@@ -191,15 +191,10 @@ class PhaseDriver:
                 outcome = PhaseOutcome.REPEAT
             elif action is KeyAction.PAUSE:
                 info = info.moved(self._pause(info, assist))
-                self._show(info, prompt)
+                self.observer.phase_started(info)
         end = PhaseEnd(info.phase, info.comparison, profile_id, info.attempt, outcome)
         self.event(end)
         return PhaseResult(outcome, TelemetryBlock.concat(blocks))
-
-    def _show(self, info: PhaseInfo, prompt: str | None) -> None:
-        self.observer.phase_started(info)
-        if prompt is not None:
-            self.observer.prompt(prompt)
 
     def command(self, send: Callable[[], None]) -> bool:
         """Send a command to the device; False if the link dropped (ridden out, re-armed)."""

@@ -1,0 +1,52 @@
+"""The live panel as each call leaves it: a phase's header and its prompt come in one frame
+(a rich Console writing to memory, as it writes to the terminal)."""
+
+from __future__ import annotations
+
+import io
+
+from rich.console import Console
+
+from prefex_cli.cli.live import LiveDisplay
+from prefex_cli.records.events import Phase
+from prefex_cli.session.comparison import ANSWER_PROMPT
+from prefex_cli.session.frontend import PhaseInfo
+
+PAUSE_PROMPT = "Paused: assistance off. Press P to continue, Q to quit."
+
+
+def _display() -> LiveDisplay:
+    return LiveDisplay(Console(file=io.StringIO(), width=100, color_system=None), "P1")
+
+
+def _shown(display: LiveDisplay) -> str:
+    """The panel as the display draws it now (each call below draws it at once)."""
+    with display.console.capture() as capture:
+        display.console.print(display.render())
+    return capture.get()
+
+
+def _answer(prompt: str | None) -> PhaseInfo:
+    return PhaseInfo(Phase.ANSWER, "Comparison 1 of 2", 1, 2, "off", 10.0, 15.0, prompt=prompt)
+
+
+def test_the_answer_phase_s_first_frame_already_asks_the_question() -> None:
+    display = _display()
+    display.phase_started(_answer(ANSWER_PROMPT))  # one call, one frame: header and question
+    assert "Comparison 1 of 2 · Answer" in _shown(display)
+    assert ANSWER_PROMPT in _shown(display)
+
+
+def test_after_a_pause_the_phase_s_own_prompt_comes_back_and_a_new_phase_drops_it() -> None:
+    display = _display()
+    info = _answer(ANSWER_PROMPT)
+    display.phase_started(info)
+    display.paused(True, 11.0)
+    display.prompt(PAUSE_PROMPT)
+    assert PAUSE_PROMPT in _shown(display) and ANSWER_PROMPT not in _shown(display)
+    display.paused(False, 13.0)
+    display.phase_started(info.moved(2.0))
+    assert ANSWER_PROMPT in _shown(display) and PAUSE_PROMPT not in _shown(display)
+    display.phase_started(PhaseInfo(Phase.TRIAL_A, "Comparison 2 of 2", 2, 2, "#3", 17.0, 37.0))
+    assert "Comparison 2 of 2 · Trial A" in _shown(display)
+    assert ANSWER_PROMPT not in _shown(display)

@@ -87,7 +87,7 @@ def _parse() -> argparse.Namespace:
     return args
 
 
-def _row(label: str, model: str, per_seed: dict[int, Traces], k: int) -> dict[str, Any]:
+def row(label: str, model: str, per_seed: dict[int, Traces], k: int) -> dict[str, Any]:
     figures = over_seeds(per_seed, k)
     gap = worst_gap(calibration(pooled(per_seed), k))
     print(
@@ -138,7 +138,7 @@ def main() -> None:
         for key in args.conditions.split(","):
             condition = CONDITIONS[key]
             runs[key] = condition_traces(base, condition, seeds, args.cache, lambda _: None)
-            results.setdefault(key, {})[model] = _row(condition.label, model, runs[key], args.at)
+            results.setdefault(key, {})[model] = row(condition.label, model, runs[key], args.at)
         if "linear_inferred" in runs and "ideal_inferred" in runs:
             mixed = {
                 seed: mixed_traces(
@@ -146,7 +146,7 @@ def main() -> None:
                 )
                 for seed in seeds
             }
-            results.setdefault("mixed_inferred", {})[model] = _row(
+            results.setdefault("mixed_inferred", {})[model] = row(
                 MIXED_LABEL, model, mixed, args.at
             )
     print(f"\ntotal {time.perf_counter() - started:.0f} s")

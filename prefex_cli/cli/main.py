@@ -80,7 +80,11 @@ COMMANDS: tuple[CommandEntry, ...] = (
         "sweep_cmd",
         "Design a study by simulation on Dask: how many comparisons reach a target accuracy.",
     ),
-    CommandEntry("protocol", "protocol_cmd", "Check or show a protocol file."),
+    CommandEntry(
+        "protocol",
+        "protocol_cmd",
+        "Check or show a protocol file, or fit its beta prior to earlier sessions.",
+    ),
     CommandEntry(
         "exo", "exo_cmd", "The networked exoskeleton: a reference device server and keys."
     ),

@@ -1,4 +1,5 @@
-"""``prefex protocol check|show``: validate a protocol file, print it resolved.
+"""``prefex protocol check|show|prior``: validate a protocol file, print it resolved, or fit
+the beta prior the lab's earlier sessions call for.
 
 Plain lines (no rich console: about 20 ms of start-up, a fifth of what the command adds to its
 imports); the feature table is laid out as rich lays out a table without a box.
@@ -6,7 +7,9 @@ imports); the feature table is laid out as rich lays out a table without a box.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import typer
@@ -17,7 +20,13 @@ from ..protocol import ProtocolSpec, load_protocol
 from ..records.features import FEATURE_NAMES, FEATURE_UNITS
 from .common import as_command
 
-protocol_app = typer.Typer(help="Check or show a protocol file.", no_args_is_help=True)
+#: a fitted box at least this share of the default's width (in log beta) is not worth setting
+WIDE_AS_DEFAULT = 0.8
+
+protocol_app = typer.Typer(
+    help="Check or show a protocol file, or fit its beta prior to earlier sessions.",
+    no_args_is_help=True,
+)
 
 
 def register(app: typer.Typer) -> None:
@@ -99,3 +108,64 @@ def show(
     with as_command():
         spec = load_protocol(path)
         typer.echo(yaml.safe_dump(spec.to_dict(), sort_keys=False), nl=False)
+
+
+@protocol_app.command("prior")
+def prior(
+    paths: list[Path] = typer.Argument(
+        ...,
+        metavar="SESSIONS...",
+        help="Session files of earlier participants, or folders holding them (segments of "
+        "a resumed session count once; validation files are passed over).",
+    ),
+) -> None:
+    """Fit learning.beta_prior to the answers of earlier participants (hierarchical Bayes):
+    the range of beta the next participant most likely has, to set in the protocol."""
+
+    with as_command():
+        from ..analysis.beta_prior import prior_from_sessions
+        from ..learning.population import DEFAULT_BOX
+
+        result = prior_from_sessions(paths, _progress_on_stderr())
+        fit = result.fit
+        count = len(result.sessions)
+        subjects = len({subject for subject, _ in result.sessions})
+        simulated = f"; {result.simulated} simulated" if result.simulated else ""
+        typer.echo(
+            f"Beta across {count} session(s) ({subjects} subject(s), {fit.answers} answers"
+            f"{simulated}): the next participant's beta is about {fit.median:g}, and the "
+            f"log-uniform prior of the same mean and spread of log beta is [{fit.low:g}, "
+            f"{fit.high:g}]."
+        )
+        width = math.log(fit.high / fit.low) / math.log(DEFAULT_BOX[1] / DEFAULT_BOX[0])
+        if width >= WIDE_AS_DEFAULT:
+            typer.echo(
+                f"That is about as wide as the default [{DEFAULT_BOX[0]:g}, {DEFAULT_BOX[1]:g}] "
+                f"({width:.0%} of its width in log beta): these answers say little yet; keep "
+                "the default."
+            )
+        else:
+            typer.echo("To use it, set in the protocol's learning section:")
+            typer.echo(f"  beta_prior: [{fit.low:g}, {fit.high:g}]")
+        if result.simulated:
+            typer.echo(
+                "Note: simulated sessions are included; their beta is the simulator's, not a "
+                "person's."
+            )
+        if result.validations:
+            typer.echo(f"Passed over {result.validations} validation file(s).")
+        for line in result.skipped:
+            typer.echo(f"Skipped {line}", err=True)
+
+
+def _progress_on_stderr() -> Callable[[int, int], None] | None:
+    """A one-line counter on a terminal's stderr (many files take seconds), else nothing."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(done: int, total: int) -> None:
+        end = "\n" if done == total else ""
+        sys.stderr.write(f"\rreading session files: {done} of {total}{end}")
+        sys.stderr.flush()
+
+    return show

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bench.models import row
-from bench.studies import CONDITIONS, REPORT_SEEDS, condition_traces
+from bench.studies import CONDITIONS, REPORT_SEEDS, Traces, at, condition_traces, mean_se
 from prefex_cli.cli.common import default_protocol_path
 from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.likelihood import answer_code
@@ -94,6 +94,19 @@ def fit_from_earlier(
     return {n: fit_beta_prior(table[:n], int(answers[n - 1])) for n in sizes}
 
 
+def paired_differences(
+    default: dict[int, Traces], fitted: dict[int, Traces]
+) -> dict[str, tuple[float, float]]:
+    """Per seed, the fitted prior's figure minus the default's on the same participants; the
+    mean and standard error over seeds of top-1, mean regret and median alignment."""
+    differences: dict[str, list[float]] = {"top-1": [], "regret": [], "alignment": []}
+    for seed in default:
+        a, b = at(default[seed], 12), at(fitted[seed], 12)
+        for name, key in (("top-1", "top1"), ("regret", "regret"), ("alignment", "alignment")):
+            differences[name].append(b[key] - a[key])
+    return {name: mean_se(values) for name, values in differences.items()}
+
+
 def main() -> None:
     args = _parse()
     seeds = [int(seed) for seed in args.seeds.split(",")]
@@ -119,13 +132,21 @@ def main() -> None:
     )
     results: dict[str, Any] = {"fits": {n: fit.box for n, fit in fits.items()}}
     condition = CONDITIONS["linear_inferred"]
+    runs: dict[str, dict[int, Traces]] = {}
     for label, box in (("default", spec.learning.beta_prior), ("fitted", fitted.box)):
         prior_spec = replace(spec, learning=replace(spec.learning, beta_prior=box))
         base = SimulationConfig(
             protocol=prior_spec, participants=args.participants, beta=args.beta, jobs=args.jobs
         )
-        traces = condition_traces(base, condition, seeds, args.cache, lambda _: None)
-        results[label] = row(f"{label} {list(box)}", "linear", traces, 12)
+        runs[label] = condition_traces(base, condition, seeds, args.cache, lambda _: None)
+        results[label] = row(f"{label} {list(box)}", "linear", runs[label], 12)
+    results["paired"] = paired_differences(runs["default"], runs["fitted"])
+    print(
+        "\nfitted minus default on the same people, mean over seeds (standard error): "
+        + ", ".join(
+            f"{name} {mean:+.4f} ({se:.4f})" for name, (mean, se) in results["paired"].items()
+        )
+    )
     print(f"\ntotal {time.perf_counter() - started:.0f} s")
     print(json.dumps({"seeds": seeds, "participants": args.participants, "results": results}))
 

@@ -116,11 +116,12 @@ def main() -> None:
         f"{args.earlier} earlier participants (seed {args.fit_seed}, true beta {args.beta:g}, "
         f"default prior {list(spec.learning.beta_prior)}); the fitted prior from the first n:\n"
     )
-    print("| earlier participants | answers | fitted beta_prior | median beta |")
+    print("| earlier participants | answers | fitted beta_prior | typical beta (exp mean log) |")
     print("|---|---|---|---|")
     fits = fit_from_earlier(spec, args.beta, args.earlier, args.fit_seed, args.jobs)
     for n, fit in fits.items():
-        print(f"| {n} | {fit.answers} | [{fit.low:g}, {fit.high:g}] | {fit.median:g} |", flush=True)
+        shown = f"[{fit.low:g}, {fit.high:g}]"
+        print(f"| {n} | {fit.answers} | {shown} | {fit.typical:g} |", flush=True)
     fitted = fits[args.earlier]
     print(
         f"\nthe next participants: {args.participants} x seeds {seeds}, true beta {args.beta:g},"

@@ -133,7 +133,7 @@ def prior(
         simulated = f"; {result.simulated} simulated" if result.simulated else ""
         typer.echo(
             f"Beta across {count} session(s) ({subjects} subject(s), {fit.answers} answers"
-            f"{simulated}): the next participant's beta is about {fit.median:g}, and the "
+            f"{simulated}): the next participant's beta is about {fit.typical:g}, and the "
             f"log-uniform prior of the same mean and spread of log beta is [{fit.low:g}, "
             f"{fit.high:g}]."
         )

@@ -18,12 +18,13 @@ before the answers. Each box's posterior is proportional to prod_i (mean of p(D_
 the grid points in [a, b]), and the prior for the next participant is the posterior predictive
 q(beta) = sum over boxes of P(box | answers) x (log-uniform density of the box). The learner
 takes a log-uniform box, so the fit returns the box with q's mean m and standard deviation s of
-log beta (a box of log-width 2 sqrt(3) s centred on m), and q's median exp(m). A box covering
-q's central 95 % instead would have a much larger spread than q (q is peaked, with long tails).
+log beta (a box of log-width 2 sqrt(3) s centred on m), and exp(m), q's typical beta. A box
+covering q's central 95 % instead would have a much larger spread than q (q is peaked, with
+long tails).
 With few participants the boxes stay uncertain and q stays wide (about the default after 10
-people); with many it closes around the betas the people have (80 simulated people of beta 5:
-about [3, 8]); a population of mixed betas keeps it as wide as they are. It is a prior: the
-learner still infers each person's beta from it.
+people); with many it closes around the betas the people have (two sets of 80 simulated people
+of beta 5: [3.1, 7.8] and [2.8, 13], bench/population.py); a population of mixed betas keeps it
+as wide as they are. It is a prior: the learner still infers each person's beta from it.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from .sampling import uniform_sphere
 
 DEFAULT_BOX = (0.5, 20.0)
 #: the beta grid: 48 equal steps of log beta across the default box, 9 more on either side
-#: (about 0.23 to 43; the settings allow 0.01 to 100)
+#: (about 0.25 to 40; the settings allow 0.01 to 100)
 GRID = DEFAULT_BOX[0] * (DEFAULT_BOX[1] / DEFAULT_BOX[0]) ** (np.arange(-9, 58) / 48)
 SPHERE_PAIRS = 10_000
 SETTINGS_RANGE = (0.01, 100.0)  # what learning.beta_prior accepts
@@ -49,12 +50,12 @@ SETTINGS_RANGE = (0.01, 100.0)  # what learning.beta_prior accepts
 @dataclass(frozen=True)
 class BetaPriorFit:
     """The box to set (``low``, ``high``: the log-uniform box with the mean and spread of log
-    beta of the next participant's posterior predictive) and the predictive's ``median``, from
+    beta of the next participant's posterior predictive) and ``typical`` = exp(that mean), from
     ``participants`` participants' ``answers`` answers."""
 
     low: float
     high: float
-    median: float
+    typical: float
     participants: int
     answers: int
 

@@ -71,7 +71,7 @@ def test_the_evidence_agrees_with_the_belief_s_sequential_estimate() -> None:
 def test_people_of_one_beta_give_a_box_around_it_narrower_than_the_default(beta: float) -> None:
     fit = fit_beta_prior(_people(beta, 60, 12, seed=int(beta * 10)), answers=720)
     assert fit.low < beta < fit.high
-    assert beta / 2 < fit.median < beta * 2
+    assert beta / 2 < fit.typical < beta * 2
     assert np.log(fit.high / fit.low) < 0.8 * np.log(DEFAULT_BOX[1] / DEFAULT_BOX[0])
     assert (fit.participants, fit.answers) == (60, 720)
 

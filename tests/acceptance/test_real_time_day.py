@@ -131,7 +131,9 @@ def _q_in_every_phase(folder: Path, protocol: Path) -> Day:
         terminal = Terminal(args, columns=300)
         try:
             if text is not None:
-                terminal.wait_for(text)
+                # drawn, not still on screen: under load the 1 s answer phase can pass between
+                # two reads, and then Q lands in the next phase, which this day also allows
+                terminal.wait_for_drawn(text)
                 terminal.press("q")
             code = terminal.wait_exit(timeout_s=120)
         finally:

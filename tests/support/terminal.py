@@ -10,6 +10,7 @@ from __future__ import annotations
 import fcntl
 import os
 import pty
+import re
 import select
 import signal
 import struct
@@ -23,12 +24,25 @@ import pyte
 
 PREFEX = [sys.executable, "-m", "prefex_cli"]
 REPO = Path(__file__).resolve().parents[2]
+#: a control sequence (CSI ... final byte, OSC ... BEL or ST) or a lone escape and its byte
+_ESCAPES = re.compile(rb"\x1b\[[0-?]*[ -/]*[@-~]|\x1b\][^\x07\x1b]*(?:\x07|\x1b\\)|\x1b[@-_]")
+
+
+def _plain(output: bytes) -> str:
+    """What ``output`` writes, its escape sequences and carriage returns taken out."""
+    return _ESCAPES.sub(b"", output).replace(b"\r", b"").decode("utf-8", "replace")
 
 
 class Terminal:
-    """``prefex ARGS`` in a ``columns`` x ``rows`` terminal."""
+    """``prefex ARGS`` (or ``program ARGS``) in a ``columns`` x ``rows`` terminal."""
 
-    def __init__(self, args: Sequence[str], columns: int = 110, rows: int = 40) -> None:
+    def __init__(
+        self,
+        args: Sequence[str],
+        columns: int = 110,
+        rows: int = 40,
+        program: Sequence[str] = PREFEX,
+    ) -> None:
         self.screen = pyte.Screen(columns, rows)
         self.stream = pyte.ByteStream(self.screen)
         self.raw = b""
@@ -41,10 +55,11 @@ class Terminal:
             for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT):
                 signal.signal(number, signal.SIG_DFL)
             os.chdir(REPO)
-            os.execvpe(PREFEX[0], [*PREFEX, *args], env)
+            os.execvpe(program[0], [*program, *args], env)
         fcntl.ioctl(fd, termios.TIOCSWINSZ, struct.pack("HHHH", rows, columns, 0, 0))
         self.pid, self.fd = pid, fd
         self.status: int | None = None
+        self._drawn_from = 0  # wait_for_drawn searches the output from here
 
     def pump(self, seconds: float = 0.05) -> None:
         """Feed what the command wrote in the next ``seconds`` to the emulator."""
@@ -74,6 +89,18 @@ class Terminal:
                 raise AssertionError(f"{text!r} never appeared; the screen:\n{self.text()}")
             self.pump(0.05)
         return self.text()
+
+    def wait_for_drawn(self, text: str, timeout_s: float = 60.0) -> None:
+        """Pump until ``text`` has been drawn since the previous call, even if a later frame
+        has already replaced it (a phase of a second can come and go between two reads on a
+        busy machine). Searches what the command wrote, its escape sequences taken out, so a
+        frame counts even when one read holds it and the next frame together."""
+        deadline = time.monotonic() + timeout_s
+        while text not in _plain(self.raw[self._drawn_from :]):
+            if time.monotonic() > deadline or self._exited():
+                raise AssertionError(f"{text!r} was never drawn; the screen:\n{self.text()}")
+            self.pump(0.05)
+        self._drawn_from = len(self.raw)
 
     def line_with(self, text: str) -> str:
         """The first screen line holding ``text`` ("" when none)."""

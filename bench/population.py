@@ -11,7 +11,10 @@ bench.models. Ends with one line of JSON.
 
     python -m bench.population [--beta 5] [--earlier 80] [--fit-seed 21]
                                [--seeds 101,...,110] [--participants 100] [--jobs 2]
-                               [--cache DIR]
+                               [--cache DIR] [--stop-comparisons 16]
+
+``--stop-comparisons N``: the next participants walk N comparisons (the figures above are
+still after 12), and ``stop: auto`` is applied to those runs afterwards, as bench.learning does.
 
 ``--quick``: 12 earlier participants, 8 next ones on seed 101 (about 30 s).
 """
@@ -33,8 +36,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bench.learning import COMPARISONS, stop_outcome
 from bench.models import row
-from bench.studies import CONDITIONS, REPORT_SEEDS, Traces, at, condition_traces, mean_se
+from bench.studies import (
+    CONDITIONS,
+    REPORT_SEEDS,
+    Traces,
+    at,
+    cell,
+    condition_traces,
+    mean_se,
+    over_seeds,
+)
 from prefex_cli.cli.common import default_protocol_path
 from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.likelihood import answer_code
@@ -44,6 +57,7 @@ from prefex_cli.learning.population import (
     fit_beta_prior,
     sphere_draws,
 )
+from prefex_cli.learning.stopping import AUTO_STOP
 from prefex_cli.protocol import ProtocolSpec, load_protocol
 from prefex_cli.simulate import SimulationConfig
 from prefex_cli.simulate.engine import run_participant
@@ -58,6 +72,7 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--participants", type=int, default=100)
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--cache", type=Path, default=None)
+    parser.add_argument("--stop-comparisons", type=int, default=0)
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
     if args.quick:
@@ -107,6 +122,32 @@ def paired_differences(
     return {name: mean_se(values) for name, values in differences.items()}
 
 
+def stopping(runs: dict[str, dict[int, Traces]]) -> dict[str, Any]:
+    """``stop: auto`` applied to each prior's unstopped runs (as bench.learning does), beside
+    the same learner's fixed 12 comparisons."""
+    print(
+        "\n`stop: auto` on the same runs (mean over seeds, standard error)\n\n"
+        "| beta_prior | rule | comparisons walked | top-1 | mean regret |\n|---|---|---|---|---|"
+    )
+    results: dict[str, Any] = {}
+    for label, per_seed in runs.items():
+        fixed = over_seeds(per_seed, COMPARISONS)
+        outcomes = [
+            np.array([stop_outcome(t, AUTO_STOP) for t in traces], dtype=float)
+            for traces in per_seed.values()
+        ]
+        walked, top1, regret = (
+            mean_se([float(o[:, column].mean()) for o in outcomes]) for column in range(3)
+        )
+        print(f"| {label} | fixed 12 | 12 | {cell(fixed['top1'])} | {cell(fixed['regret'])} |")
+        print(f"| {label} | auto | {cell(walked, 2)} | {cell(top1)} | {cell(regret)} |")
+        results[label] = {
+            "fixed": fixed,
+            "auto": {"walked": walked, "top1": top1, "regret": regret},
+        }
+    return results
+
+
 def main() -> None:
     args = _parse()
     seeds = [int(seed) for seed in args.seeds.split(",")]
@@ -137,7 +178,11 @@ def main() -> None:
     for label, box in (("default", spec.learning.beta_prior), ("fitted", fitted.box)):
         prior_spec = replace(spec, learning=replace(spec.learning, beta_prior=box))
         base = SimulationConfig(
-            protocol=prior_spec, participants=args.participants, beta=args.beta, jobs=args.jobs
+            protocol=prior_spec,
+            participants=args.participants,
+            beta=args.beta,
+            jobs=args.jobs,
+            comparisons=max(COMPARISONS, args.stop_comparisons),
         )
         runs[label] = condition_traces(base, condition, seeds, args.cache, lambda _: None)
         results[label] = row(f"{label} {list(box)}", "linear", runs[label], 12)
@@ -148,6 +193,8 @@ def main() -> None:
             f"{name} {mean:+.4f} ({se:.4f})" for name, (mean, se) in results["paired"].items()
         )
     )
+    if args.stop_comparisons:
+        results["stopping"] = stopping(runs)
     print(f"\ntotal {time.perf_counter() - started:.0f} s")
     print(json.dumps({"seeds": seeds, "participants": args.participants, "results": results}))
 

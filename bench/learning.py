@@ -271,6 +271,22 @@ def stop_outcome(trace: ParticipantTrace, rule: StopRule) -> tuple[int, bool, fl
     return k, bool(trace.top1[k - 1]), float(trace.regret[k - 1])
 
 
+Figure = tuple[float, float]  # mean over seeds, standard error
+
+
+def stopped_figures(per_seed: dict[int, Traces], rule: StopRule) -> tuple[Figure, Figure, Figure]:
+    """Comparisons walked, top-1 and mean regret under ``rule`` (:func:`stop_outcome` of each
+    unstopped run), each as the mean over seeds and its standard error."""
+    outcomes = [
+        np.array([stop_outcome(t, rule) for t in traces], dtype=float)
+        for traces in per_seed.values()
+    ]
+    walked, top1, regret = (
+        mean_se([float(o[:, column].mean()) for o in outcomes]) for column in range(3)
+    )
+    return walked, top1, regret
+
+
 def _stopping(runs: Runs) -> dict[str, Any]:
     """Section 5."""
     print(
@@ -289,13 +305,7 @@ def _stopping(runs: Runs) -> dict[str, Any]:
         results[key] = {"fixed": {"top1": fixed["top1"], "regret": fixed["regret"]}}
         rules = STOP_RULES if key.startswith("linear") else (AUTO_STOP,)
         for rule in rules:
-            outcomes = [
-                np.array([stop_outcome(t, rule) for t in traces], dtype=float)
-                for traces in per_seed.values()
-            ]
-            walked, top1, regret = (
-                mean_se([float(o[:, column].mean()) for o in outcomes]) for column in range(3)
-            )
+            walked, top1, regret = stopped_figures(per_seed, rule)
             name = rule_name(rule) + (" (auto)" if rule == AUTO_STOP else "")
             print(f"| {label} | {name} | {cell(walked, 2)} | {cell(top1)} | {cell(regret)} |")
             results[key][name] = {"walked": walked, "top1": top1, "regret": regret}

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bench.learning import COMPARISONS, stop_outcome
+from bench.learning import COMPARISONS, stopped_figures
 from bench.models import row
 from bench.studies import (
     CONDITIONS,
@@ -132,13 +132,7 @@ def stopping(runs: dict[str, dict[int, Traces]]) -> dict[str, Any]:
     results: dict[str, Any] = {}
     for label, per_seed in runs.items():
         fixed = over_seeds(per_seed, COMPARISONS)
-        outcomes = [
-            np.array([stop_outcome(t, AUTO_STOP) for t in traces], dtype=float)
-            for traces in per_seed.values()
-        ]
-        walked, top1, regret = (
-            mean_se([float(o[:, column].mean()) for o in outcomes]) for column in range(3)
-        )
+        walked, top1, regret = stopped_figures(per_seed, AUTO_STOP)
         print(f"| {label} | fixed 12 | 12 | {cell(fixed['top1'])} | {cell(fixed['regret'])} |")
         print(f"| {label} | auto | {cell(walked, 2)} | {cell(top1)} | {cell(regret)} |")
         results[label] = {

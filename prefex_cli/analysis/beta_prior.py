@@ -21,7 +21,7 @@ from ..batch import Batch
 from ..errors import PrefexError, UsageError
 from ..learning.likelihood import answer_code
 from ..learning.population import BetaPriorFit, beta_log_evidence, fit_beta_prior, sphere_draws
-from ..log.chain import SessionChain, read_chain
+from ..log.chain import SegmentIdentity, SessionChain, read_chain
 from ..protocol import recorded_protocol
 from ..records.features import FEATURE_NAMES
 from ..records.session import SessionKind
@@ -68,13 +68,14 @@ def prior_from_sessions(
     answers = simulated = validations = 0
     for done, path in enumerate(files, start=1):
         try:
-            chain = read_chain(path)
-            session = chain.metadata.segment.session_id or chain.paths[0]
-            if chain.metadata.kind is not SessionKind.SESSION:
+            identity = SegmentIdentity.of(path)  # its metadata alone, before reading records
+            if identity.kind is not SessionKind.SESSION:
                 validations += 1
-            elif session in seen:
+            elif identity.session_id and identity.session_id in seen:
                 pass  # another segment of a session already counted
             else:
+                chain = read_chain(path)
+                session = chain.metadata.segment.session_id or chain.paths[0]
                 differences, codes, delta = session_answers(chain)
                 if not codes:
                     skipped.append(f"{path}: no comparison answered")

@@ -38,13 +38,13 @@ from scipy.special import logsumexp
 
 from .likelihood import signed_log_likelihood
 from .sampling import uniform_sphere
+from .settings import BETA_PRIOR_RANGE
 
 DEFAULT_BOX = (0.5, 20.0)
 #: the beta grid: 48 equal steps of log beta across the default box, 9 more on either side
 #: (about 0.25 to 40; the settings allow 0.01 to 100)
 GRID = DEFAULT_BOX[0] * (DEFAULT_BOX[1] / DEFAULT_BOX[0]) ** (np.arange(-9, 58) / 48)
 SPHERE_PAIRS = 10_000
-SETTINGS_RANGE = (0.01, 100.0)  # what learning.beta_prior accepts
 
 
 @dataclass(frozen=True)
@@ -104,7 +104,7 @@ def fit_beta_prior(
     mean = float(predictive @ log_grid)
     spread = float(np.sqrt(predictive @ (log_grid - mean) ** 2))
     half = np.sqrt(3.0) * spread  # a uniform of half-width h has standard deviation h / sqrt(3)
-    low, high = (float(np.clip(np.exp(v), *SETTINGS_RANGE)) for v in (mean - half, mean + half))
+    low, high = (float(np.clip(np.exp(v), *BETA_PRIOR_RANGE)) for v in (mean - half, mean + half))
     return BetaPriorFit(
         _round(low),
         _round(high),

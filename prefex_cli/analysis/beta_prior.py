@@ -30,9 +30,10 @@ from .inputs import collect_files
 
 @dataclass(frozen=True)
 class PriorFromSessions:
-    """The fit, the sessions it used (subject and first segment's path), how many of them
-    were simulated, how many validation files were passed over, and the files that could not
-    be used, with the reason."""
+    """The fit, the sessions it used (subject and first segment's path), how many of them a
+    simulated participant answered (a person's answers on a simulated exoskeleton still say
+    something about people), how many validation files were passed over, and the files that
+    could not be used, with the reason."""
 
     fit: BetaPriorFit
     sessions: tuple[tuple[str, str], ...]
@@ -83,7 +84,7 @@ def prior_from_sessions(
                     rows.append(beta_log_evidence(differences, codes, delta, draws))
                     seen[session] = (chain.subject, chain.paths[0])
                     answers += len(codes)
-                    simulated += chain.metadata.simulated
+                    simulated += chain.metadata.participant.simulated  # who answered
         except PrefexError as exc:
             skipped.append(str(exc))  # names the file
         if progress is not None:

@@ -130,7 +130,9 @@ def prior(
         fit = result.fit
         count = len(result.sessions)
         subjects = len({subject for subject, _ in result.sessions})
-        simulated = f"; {result.simulated} simulated" if result.simulated else ""
+        simulated = (
+            f"; {result.simulated} answered by a simulated participant" if result.simulated else ""
+        )
         typer.echo(
             f"Beta across {count} session(s) ({subjects} subject(s), {fit.answers} answers"
             f"{simulated}): the next participant's beta is about {fit.typical:g}, and the "
@@ -149,8 +151,8 @@ def prior(
             typer.echo(f"  beta_prior: [{fit.low:g}, {fit.high:g}]")
         if result.simulated:
             typer.echo(
-                "Note: simulated sessions are included; their beta is the simulator's, not a "
-                "person's."
+                "Note: sessions answered by a simulated participant are included; their beta is "
+                "the simulator's, not a person's."
             )
         if result.validations:
             typer.echo(f"Passed over {result.validations} validation file(s).")

@@ -54,7 +54,9 @@ def test_consistent_people_call_for_a_high_beta_and_each_session_counts_once(
     # the folder and its files: each session once
     code, lines, errors = _prior(*consistent, consistent[0].parent)
     assert code == 0 and errors == ""
-    assert lines[0].startswith("Beta across 3 session(s) (3 subject(s), 72 answers; 3 simulated)")
+    assert lines[0].startswith(
+        "Beta across 3 session(s) (3 subject(s), 72 answers; 3 answered by a simulated participant)"
+    )
     box = re.search(r"log beta is \[([\d.]+), ([\d.]+)\]\.$", lines[0])
     assert box, lines[0]
     low, high = float(box.group(1)), float(box.group(2))
@@ -62,7 +64,8 @@ def test_consistent_people_call_for_a_high_beta_and_each_session_counts_once(
     assert lines[1:] == [
         "To use it, set in the protocol's learning section:",
         f"  beta_prior: [{low:g}, {high:g}]",
-        "Note: simulated sessions are included; their beta is the simulator's, not a person's.",
+        "Note: sessions answered by a simulated participant are included; their beta is the "
+        "simulator's, not a person's.",
     ]
     # the line it prints is a setting the protocol accepts
     protocol = consistent[0].parent / "with-prior.yaml"
@@ -75,7 +78,8 @@ def test_a_few_short_sessions_say_keep_the_default() -> None:
     code, lines, errors = _prior(ROOT / "sample_sessions")
     assert code == 0 and errors == ""
     assert re.fullmatch(
-        r"Beta across 6 session\(s\) \(6 subject\(s\), 24 answers; 6 simulated\): the next "
+        r"Beta across 6 session\(s\) \(6 subject\(s\), 24 answers; 6 answered by a "
+        r"simulated participant\): the next "
         r"participant's beta is about [\d.]+, and the log-uniform prior of the same mean and "
         r"spread of log beta is \[[\d.]+, [\d.]+\]\.",
         lines[0],

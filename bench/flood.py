@@ -1,9 +1,10 @@
 """Flood benchmark: honest handshakes and a live session while clients without the key flood.
 
 Three processes on loopback, so none steals another's interpreter lock: the reference server
-(the device), the flood (tests/support/flood.py: ``--silent`` connections that never send and
-``--slowloris`` ones that send a byte a second, each reopened as soon as the device sheds it),
-and this one, the honest host. It measures (issue 17's targets):
+(the device, tests/support/device_process.py), the flood (tests/support/flood.py: ``--silent``
+connections that never send and ``--slowloris`` ones that send a byte a second, each reopened
+as soon as the device sheds it), and this one, the honest host. The flood test in
+tests/exo/test_preauth.py runs the same three. It measures (issue 17's targets):
 
 1. ``--tries`` honest handshakes under the flood, each from connect() to the device's verified
    AUTH: at least 19 of 20 within 1 s.
@@ -21,69 +22,23 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import socket
 import statistics
 import time
-from multiprocessing.connection import Connection
 from typing import Any
 
 from prefex_cli.clock import RealClock
 from prefex_cli.errors import DeviceError
 from prefex_cli.exo.link.channel import open_host_channel
 from prefex_cli.exo.link.client import NetworkExo
-from prefex_cli.exo.server.server import DeviceServer, ServerConfig
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
-from tests.support.flood import Flood
+from tests.support.device_process import DeviceProcess
+from tests.support.flood import FloodProcess
 
 KEY = bytes(range(32))
 PROFILE = TorqueProfile((7.0, 12.0, 15.0, 7.0, 58.0, 15.0), id=1)
 HANDSHAKE_TARGET_S = 1.0
-
-
-def _serve(control: Connection) -> None:
-    """The device: answers 'port', 'connected', 'session' (gap and faults), 'log', 'stop'."""
-    lines: list[str] = []
-    server = DeviceServer(ProtocolSpec(), KEY, ServerConfig(), log=lines.append).start()
-    while True:
-        command = control.recv()
-        if command == "port":
-            control.send(server.port)
-        elif command == "connected":
-            control.send(server.connected)
-        elif command == "session":
-            device = server.device
-            control.send(
-                {
-                    "gap_s": device.largest_heartbeat_gap_s,
-                    "faults": [f.reason.name for f in device.faults],
-                }
-            )
-        elif command == "log":
-            control.send(list(lines))
-        else:
-            server.stop()
-            control.send(None)
-            return
-
-
-def _flood(port: int, silent: int, slowloris: int, control: Connection) -> None:
-    with Flood(port, silent=silent, slowloris=slowloris) as flood:
-        control.send("started")
-        control.recv()  # until told to stop
-        control.send({"opened": flood.opened, "shed": flood.shed})
-
-
-def _ask(control: Connection, command: str) -> Any:
-    control.send(command)
-    return control.recv()
-
-
-def _wait_free(control: Connection) -> None:
-    deadline = time.monotonic() + 10.0
-    while _ask(control, "connected") and time.monotonic() < deadline:
-        time.sleep(0.01)
 
 
 def handshake_s(port: int) -> float | None:
@@ -100,49 +55,40 @@ def handshake_s(port: int) -> float | None:
     return elapsed
 
 
-def live_session(port: int, control: Connection, duration_s: float) -> dict[str, Any]:
+def live_session(device: DeviceProcess, duration_s: float) -> dict[str, Any]:
     """Assist for ``duration_s``; the device's largest heartbeat gap and any faults."""
-    _wait_free(control)
-    exo = NetworkExo(f"tcp://127.0.0.1:{port}", KEY, ProtocolSpec(), RealClock())
-    faults_before = len(_ask(control, "session")["faults"])
+    deadline = time.monotonic() + 10.0
+    while device.connected and time.monotonic() < deadline:  # the last handshake let go
+        time.sleep(0.01)
+    exo = NetworkExo(device.address, KEY, ProtocolSpec(), RealClock())
+    faults_before = len(device.session().faults)
     try:
         exo.set_profile(PROFILE)
         exo.set_assistance(True)
         time.sleep(duration_s)
-        report = _ask(control, "session")
+        report = device.session()
         state = str(exo.link_state())
     finally:
         exo.close()
-    return {"gap_s": report["gap_s"], "faults": report["faults"][faults_before:], "link": state}
+    return {"gap_s": report.heartbeat_gap_s, "faults": report.faults[faults_before:], "link": state}
 
 
 def run(
     silent: int, slowloris: int, tries: int, duration_s: float, quiet_s: float
 ) -> dict[str, Any]:
-    context = multiprocessing.get_context("fork")
-    server_end, server_control = context.Pipe()
-    server = context.Process(target=_serve, args=(server_control,), daemon=True)
-    server.start()
-    port = int(_ask(server_end, "port"))
-    quiet = live_session(port, server_end, quiet_s)
-    flood_end, flood_control = context.Pipe()
-    flooder = context.Process(
-        target=_flood, args=(port, silent, slowloris, flood_control), daemon=True
-    )
-    flooder.start()
-    flood_end.recv()
-    time.sleep(2.0)  # the flood is at full size and the device shedding it
-    times: list[float | None] = []
-    for _ in range(tries):
-        _wait_free(server_end)
-        times.append(handshake_s(port))
-    flooded = live_session(port, server_end, duration_s)
-    flood_end.send("stop")
-    flood_counts = flood_end.recv()
-    log = _ask(server_end, "log")
-    _ask(server_end, "stop")
-    flooder.join(timeout=10)
-    server.join(timeout=10)
+    with DeviceProcess(ProtocolSpec(), KEY) as device:
+        quiet = live_session(device, quiet_s)
+        with FloodProcess(device.port, silent, slowloris) as flood:
+            time.sleep(2.0)  # the flood is at full size and the device shedding it
+            times: list[float | None] = []
+            for _ in range(tries):
+                deadline = time.monotonic() + 10.0
+                while device.connected and time.monotonic() < deadline:
+                    time.sleep(0.01)
+                times.append(handshake_s(device.port))
+            flooded = live_session(device, duration_s)
+        opened, shed = flood.final or flood.counts()
+        log = device.log()
     done = [t for t in times if t is not None]
     return {
         "silent": silent,
@@ -157,8 +103,8 @@ def run(
         "heartbeat_gap_max_ms_quiet": round(float(quiet["gap_s"]) * 1000, 1),
         "watchdog_faults": sum(f == "HEARTBEAT_TIMEOUT" for f in flooded["faults"]),
         "link_after_flood": flooded["link"],
-        "flood_connections_opened": flood_counts["opened"],
-        "flood_connections_shed": flood_counts["shed"],
+        "flood_connections_opened": opened,
+        "flood_connections_shed": shed,
         "server_summaries": [line for line in log if "pre-authentication" in line][-3:],
     }
 

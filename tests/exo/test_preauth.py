@@ -25,14 +25,14 @@ from prefex_cli.exo.link.messages import Auth, DeviceHello, Error, Hello, StateR
 from prefex_cli.exo.link.wire import ErrorCode, FrameDecoder, FrameEncoder
 from prefex_cli.exo.server.gatekeeper import PreauthPolicy
 from prefex_cli.exo.server.server import ServerConfig
-from tests.support.flood import Flood
+from tests.support.device_process import DeviceProcess
+from tests.support.flood import FloodProcess
 from tests.support.link_harness import (
     DEMO,
     KEY,
     PROFILE,
     LoggedServer,
     running_server,
-    torque_flowing,
     wait_for,
 )
 
@@ -153,12 +153,13 @@ def test_the_hello_is_due_within_its_deadline() -> None:
         sock.close()
 
 
-def handshake_s(server: LoggedServer) -> float | None:
+def handshake_s(port: int) -> float | None:
     """Seconds from connect() to a verified device AUTH, or None if refused or too slow."""
     started = time.monotonic()
     try:
-        sock = socket.create_connection(("127.0.0.1", server.port), timeout=5.0)
-        handshake = open_host_channel(sock, KEY, server.address, "honest", time.monotonic, 5.0)
+        sock = socket.create_connection(("127.0.0.1", port), timeout=5.0)
+        address = f"tcp://127.0.0.1:{port}"
+        handshake = open_host_channel(sock, KEY, address, "honest", time.monotonic, 5.0)
     except (OSError, DeviceError):  # refused, closed or timed out: a failed try
         return None
     elapsed = time.monotonic() - started
@@ -171,26 +172,31 @@ def test_a_flood_jams_neither_a_new_host_nor_a_live_session() -> None:
     """200 silent and 20 slowloris connections, each reopened as soon as the device sheds it.
     Before the budget (4 handshakes at a time, 2 s each) at most 2 of 20 honest handshakes got
     in; now at least 19 must, within the host's 5 s here (bench/flood.py measures the 1 s
-    figure), and a live session's heartbeats never let the watchdog fire."""
-    with running_server() as server, Flood(server.port, silent=200, slowloris=20) as flood:
-        wait_for(lambda: flood.shed > 200, 30.0)  # the device is shedding the flood
+    figure), and a live session's heartbeats never let the watchdog fire.
+
+    Device, flood and host each run in a process of their own, as they are three machines:
+    in one process the flood's thread took the interpreter lock from the host's link thread,
+    and on a loaded machine the host once heard nothing for its 300 ms and dropped the link."""
+    with DeviceProcess(DEMO, KEY) as device, FloodProcess(device.port) as flood:
+        wait_for(lambda: flood.counts()[1] > 200, 30.0)  # the device is shedding the flood
         tries = []
         for _ in range(20):
-            wait_for(lambda: not server.connected, 10.0)
-            tries.append(handshake_s(server))
+            wait_for(lambda: not device.connected, 10.0)
+            tries.append(handshake_s(device.port))
         assert sum(t is not None for t in tries) >= 19, tries
-        exo = NetworkExo(server.address, KEY, DEMO, RealClock())
+        wait_for(lambda: not device.connected, 10.0)
+        exo = NetworkExo(device.address, KEY, DEMO, RealClock())
         try:
             exo.set_profile(PROFILE)
             exo.set_assistance(True)
-            wait_for(lambda: torque_flowing(server), 10.0)
-            faults = len(server.device.faults)
-            started_s = server.clock.now_s()
-            wait_for(lambda: server.clock.now_s() > started_s + 3.0, 10.0)
-            assert exo.link_state() is LinkState.OK
-            assert [f.reason for f in server.device.faults[faults:]] == []
-            assert server.device.largest_heartbeat_gap_s < server.device.heartbeat_timeout_s
+            wait_for(lambda: device.session().recent_torque_nm > 1.0, 10.0)
+            faults = len(device.session().faults)
+            time.sleep(3.0)
+            assert exo.link_state() is LinkState.OK, exo.drain_events()
+            report = device.session()
+            assert report.faults[faults:] == ()
+            assert report.heartbeat_gap_s < ServerConfig().heartbeat_timeout_s
         finally:
             exo.close()
-        assert server.device.faults[-1].reason is StateReason.HOST_SAFE_STOP
-    assert any("displaced by newer connections" in line for line in server.log_lines)
+        assert device.session().faults[-1] == StateReason.HOST_SAFE_STOP.name
+        assert any("displaced by newer connections" in line for line in device.log())

@@ -5,17 +5,22 @@
 closes is opened again at once, so the flood keeps its size however fast the device sheds it.
 One thread with a selector drives all of them, on loopback, from ``source`` (an address of
 127.0.0.0/8, so a test can flood from one address and connect honestly from another).
+
+``FloodProcess`` runs a ``Flood`` in a process of its own, as an attacker is another machine:
+its work then never holds the interpreter lock of the device or of the honest host.
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import multiprocessing
 import selectors
 import socket
 import threading
 import time
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 from types import TracebackType
 
 _SLOW_BYTES = b"PFEX\x01\x01\x00\x00" + bytes(112)  # a HELLO header and payload, never a tag
@@ -113,3 +118,49 @@ class Flood:
             self._open(slow=True)
         for _ in range(silent - (len(self._attackers) - slow_now)):
             self._open(slow=False)
+
+
+def _flood(port: int, silent: int, slowloris: int, control: Connection) -> None:
+    with Flood(port, silent=silent, slowloris=slowloris) as flood:
+        while control.recv() == "counts":
+            control.send((flood.opened, flood.shed))
+    control.send((flood.opened, flood.shed))
+
+
+class FloodProcess:
+    """``with FloodProcess(port, silent=200, slowloris=20) as flood:``; ``flood.counts()`` is
+    (connections opened, connections the device shed) so far."""
+
+    def __init__(self, port: int, silent: int = 200, slowloris: int = 20) -> None:
+        context = multiprocessing.get_context("spawn")
+        self._control, child = context.Pipe()
+        self._process = context.Process(
+            target=_flood, args=(port, silent, slowloris, child), daemon=True
+        )
+        self.final: tuple[int, int] | None = None  # the counts when it stopped
+
+    def __enter__(self) -> FloodProcess:
+        self._process.start()
+        self.counts()  # the flood's connections are open
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        if self._process.is_alive():
+            self._control.send("stop")
+            if self._control.poll(10.0):
+                self.final = self._control.recv()
+        self._process.join(timeout=10.0)
+        if self._process.is_alive():
+            self._process.kill()
+
+    def counts(self) -> tuple[int, int]:
+        self._control.send("counts")
+        if not self._control.poll(30.0):
+            raise AssertionError("the flood process did not answer within 30 s")
+        opened, shed = self._control.recv()
+        return int(opened), int(shed)

@@ -26,7 +26,7 @@ group) and among all of them, with binomial standard errors, and the AUC. Ends w
 of JSON.
 
     python -m bench.fit_power [--seeds 101,...,110] [--participants 200] [--comparisons 20]
-                              [--beta known,inferred] [--acquisition SCHEDULE]
+                              [--beta known,inferred] [--acquisition SCHEDULE] [--at 12,14]
                               [--jobs 2] [--cache DIR] [--quick]
 
 With ``--comparisons 20`` and the default seeds and participants it reuses bench.learning's
@@ -167,6 +167,9 @@ def main() -> None:
     parser.add_argument(
         "--acquisition", default=None, help="an acquisition or schedule (default: auto)"
     )
+    parser.add_argument(
+        "--at", default=None, help="comparisons to report after (default: 6, 12 and the last)"
+    )
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--cache", type=Path, default=None)
     parser.add_argument("--quick", action="store_true")
@@ -195,7 +198,11 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|---|")
     results: dict[str, Any] = {}
-    checkpoints = sorted({min(6, args.comparisons), min(12, args.comparisons), args.comparisons})
+    checkpoints = (
+        sorted({min(6, args.comparisons), min(12, args.comparisons), args.comparisons})
+        if args.at is None
+        else [int(k) for k in args.at.split(",")]
+    )
     for label in args.beta.split(","):
         linear_key, ideal_key = PAIRS[label]
         runs: dict[str, dict[int, Traces]] = {

@@ -115,8 +115,11 @@ def figures(
         "auc_unfit": auc(unfit, lin),
         "auc_all": auc(every, lin),
         "picks": {
-            population: {name: over_seeds(runs, comparison)[name] for name in ("top1", "regret")}
-            for population, runs in (("linear", linear_runs), ("ideal", ideal_runs))
+            population: {name: seen[name] for name in ("top1", "regret")}
+            for population, seen in (
+                ("linear", over_seeds(linear_runs, comparison)),
+                ("ideal", over_seeds(ideal_runs, comparison)),
+            )
         },
     }
     for false_alarms in FALSE_ALARM_RATES:

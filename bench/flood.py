@@ -22,14 +22,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import socket
 import statistics
 import time
 from typing import Any
 
 from prefex_cli.clock import RealClock
-from prefex_cli.errors import DeviceError
-from prefex_cli.exo.link.channel import open_host_channel
 from prefex_cli.exo.link.client import NetworkExo
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
@@ -41,25 +38,9 @@ PROFILE = TorqueProfile((7.0, 12.0, 15.0, 7.0, 58.0, 15.0), id=1)
 HANDSHAKE_TARGET_S = 1.0
 
 
-def handshake_s(port: int) -> float | None:
-    """Seconds from connect() to the device's verified AUTH, None if refused or over 3 s."""
-    started = time.monotonic()
-    try:
-        sock = socket.create_connection(("127.0.0.1", port), timeout=3.0)
-        address = f"tcp://127.0.0.1:{port}"
-        handshake = open_host_channel(sock, KEY, address, "bench", time.monotonic, 3.0)
-    except (OSError, DeviceError):
-        return None
-    elapsed = time.monotonic() - started
-    handshake.channel.close()
-    return elapsed
-
-
 def live_session(device: DeviceProcess, duration_s: float) -> dict[str, Any]:
     """Assist for ``duration_s``; the device's largest heartbeat gap and any faults."""
-    deadline = time.monotonic() + 10.0
-    while device.connected and time.monotonic() < deadline:  # the last handshake let go
-        time.sleep(0.01)
+    device.wait_free()  # the last handshake let go
     exo = NetworkExo(device.address, KEY, ProtocolSpec(), RealClock())
     faults_before = len(device.session().faults)
     try:
@@ -82,10 +63,8 @@ def run(
             time.sleep(2.0)  # the flood is at full size and the device shedding it
             times: list[float | None] = []
             for _ in range(tries):
-                deadline = time.monotonic() + 10.0
-                while device.connected and time.monotonic() < deadline:
-                    time.sleep(0.01)
-                times.append(handshake_s(device.port))
+                device.wait_free()
+                times.append(device.handshake_s(3.0))
             flooded = live_session(device, duration_s)
         opened, shed = flood.final or flood.counts()
         log = device.log()

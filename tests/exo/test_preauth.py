@@ -15,11 +15,10 @@ from contextlib import contextmanager
 import pytest
 
 from prefex_cli.clock import RealClock
-from prefex_cli.errors import DeviceError
 from prefex_cli.exo.device import LinkState
 from prefex_cli.exo.link import auth
 from prefex_cli.exo.link.auth import hello_key
-from prefex_cli.exo.link.channel import Channel, open_host_channel
+from prefex_cli.exo.link.channel import Channel
 from prefex_cli.exo.link.client import NetworkExo
 from prefex_cli.exo.link.messages import Auth, DeviceHello, Error, Hello, StateReason
 from prefex_cli.exo.link.wire import ErrorCode, FrameDecoder, FrameEncoder
@@ -153,20 +152,6 @@ def test_the_hello_is_due_within_its_deadline() -> None:
         sock.close()
 
 
-def handshake_s(port: int) -> float | None:
-    """Seconds from connect() to a verified device AUTH, or None if refused or too slow."""
-    started = time.monotonic()
-    try:
-        sock = socket.create_connection(("127.0.0.1", port), timeout=5.0)
-        address = f"tcp://127.0.0.1:{port}"
-        handshake = open_host_channel(sock, KEY, address, "honest", time.monotonic, 5.0)
-    except (OSError, DeviceError):  # refused, closed or timed out: a failed try
-        return None
-    elapsed = time.monotonic() - started
-    handshake.channel.close()
-    return elapsed
-
-
 @pytest.mark.slow
 def test_a_flood_jams_neither_a_new_host_nor_a_live_session() -> None:
     """200 silent and 20 slowloris connections, each reopened as soon as the device sheds it.
@@ -181,10 +166,10 @@ def test_a_flood_jams_neither_a_new_host_nor_a_live_session() -> None:
         wait_for(lambda: flood.counts()[1] > 200, 30.0)  # the device is shedding the flood
         tries = []
         for _ in range(20):
-            wait_for(lambda: not device.connected, 10.0)
-            tries.append(handshake_s(device.port))
+            assert device.wait_free(10.0)
+            tries.append(device.handshake_s(5.0))
         assert sum(t is not None for t in tries) >= 19, tries
-        wait_for(lambda: not device.connected, 10.0)
+        assert device.wait_free(10.0)
         exo = NetworkExo(device.address, KEY, DEMO, RealClock())
         try:
             exo.set_profile(PROFILE)

@@ -8,16 +8,19 @@ parent's threads or locks is copied) and answers ``connected``, ``session()`` an
 
 from __future__ import annotations
 
-import multiprocessing
+import socket
+import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from types import TracebackType
-from typing import Any
 
 import numpy as np
 
+from prefex_cli.errors import DeviceError
+from prefex_cli.exo.link.channel import open_host_channel
 from prefex_cli.exo.server.server import DeviceServer, ServerConfig
 from prefex_cli.protocol import ProtocolSpec
+from tests.support.piped_process import PipedProcess
 
 
 @dataclass(frozen=True)
@@ -61,9 +64,8 @@ class DeviceProcess:
     """``with DeviceProcess(protocol, key) as device:`` then connect to ``device.address``."""
 
     def __init__(self, protocol: ProtocolSpec, key: bytes) -> None:
-        context = multiprocessing.get_context("spawn")
-        self._control, child = context.Pipe()
-        self._process = context.Process(target=_serve, args=(protocol, key, child), daemon=True)
+        self._child = PipedProcess(_serve, (protocol, key), "device process")
+        self.key = key
         self.port = 0
 
     @property
@@ -71,8 +73,8 @@ class DeviceProcess:
         return f"tcp://127.0.0.1:{self.port}"
 
     def __enter__(self) -> DeviceProcess:
-        self._process.start()
-        self.port = int(self._receive(30.0))
+        self._child.start()
+        self.port = int(self._child.receive(30.0))
         return self
 
     def __exit__(
@@ -81,31 +83,41 @@ class DeviceProcess:
         value: BaseException | None,
         traceback: TracebackType | None,
     ) -> None:
-        if self._process.is_alive():
-            self._control.send("stop")
-            if self._control.poll(10.0):
-                self._control.recv()
-        self._process.join(timeout=10.0)
-        if self._process.is_alive():
-            self._process.kill()
+        self._child.stop()
 
     @property
     def connected(self) -> bool:
-        return bool(self._ask("connected"))
+        return bool(self._child.ask("connected"))
+
+    def wait_free(self, timeout_s: float = 10.0) -> bool:
+        """Wait until no host holds the device (a host that just closed may still); False if
+        one still does after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while self.connected:
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.01)
+        return True
 
     def session(self) -> SessionReport:
-        report = self._ask("session")
+        report = self._child.ask("session")
         assert isinstance(report, SessionReport)
         return report
 
     def log(self) -> list[str]:
-        return list(self._ask("log"))
+        return list(self._child.ask("log"))
 
-    def _ask(self, command: str) -> Any:
-        self._control.send(command)
-        return self._receive(10.0)
-
-    def _receive(self, timeout_s: float) -> Any:
-        if not self._control.poll(timeout_s):
-            raise AssertionError(f"the device process did not answer within {timeout_s:g} s")
-        return self._control.recv()
+    def handshake_s(self, timeout_s: float) -> float | None:
+        """Seconds from connect() to the device's verified AUTH, None if refused, closed or
+        slower than ``timeout_s``."""
+        started = time.monotonic()
+        try:
+            sock = socket.create_connection(("127.0.0.1", self.port), timeout=timeout_s)
+            handshake = open_host_channel(
+                sock, self.key, self.address, "honest", time.monotonic, timeout_s
+            )
+        except (OSError, DeviceError):
+            return None
+        elapsed = time.monotonic() - started
+        handshake.channel.close()
+        return elapsed

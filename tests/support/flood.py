@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import multiprocessing
 import selectors
 import socket
 import threading
@@ -22,6 +21,8 @@ import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from types import TracebackType
+
+from tests.support.piped_process import PipedProcess
 
 _SLOW_BYTES = b"PFEX\x01\x01\x00\x00" + bytes(112)  # a HELLO header and payload, never a tag
 _SLOW_PERIOD_S = 1.0
@@ -132,15 +133,11 @@ class FloodProcess:
     (connections opened, connections the device shed) so far."""
 
     def __init__(self, port: int, silent: int = 200, slowloris: int = 20) -> None:
-        context = multiprocessing.get_context("spawn")
-        self._control, child = context.Pipe()
-        self._process = context.Process(
-            target=_flood, args=(port, silent, slowloris, child), daemon=True
-        )
+        self._child = PipedProcess(_flood, (port, silent, slowloris), "flood process")
         self.final: tuple[int, int] | None = None  # the counts when it stopped
 
     def __enter__(self) -> FloodProcess:
-        self._process.start()
+        self._child.start()
         self.counts()  # the flood's connections are open
         return self
 
@@ -150,17 +147,8 @@ class FloodProcess:
         value: BaseException | None,
         traceback: TracebackType | None,
     ) -> None:
-        if self._process.is_alive():
-            self._control.send("stop")
-            if self._control.poll(10.0):
-                self.final = self._control.recv()
-        self._process.join(timeout=10.0)
-        if self._process.is_alive():
-            self._process.kill()
+        self.final = self._child.stop()
 
     def counts(self) -> tuple[int, int]:
-        self._control.send("counts")
-        if not self._control.poll(30.0):
-            raise AssertionError("the flood process did not answer within 30 s")
-        opened, shed = self._control.recv()
+        opened, shed = self._child.ask("counts", 30.0)
         return int(opened), int(shed)

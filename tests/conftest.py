@@ -1,6 +1,18 @@
-"""Shared fixtures: the repo's protocol files."""
+"""Shared fixtures: the repo's protocol files; one BLAS thread, as the prefex command runs.
+
+The learner's reductions over 20,000 particles are BLAS products. A threaded BLAS (OpenBLAS
+on some CPUs and numpy builds) sums them in another order: the same seeds then give other
+last digits, and after a few answers another particle set and sometimes another choice. The
+``prefex`` command and the benches run one thread (prefex_cli/cli/main.py); the tests run as
+they do. Set before numpy loads: pytest imports this file before any test module.
+"""
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from pathlib import Path
 

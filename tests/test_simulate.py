@@ -167,9 +167,11 @@ def test_cli_errors_are_one_line(arguments: list[str], line: str) -> None:
 
 
 #: Recorded with prefex simulate at commit e557cc4 (before the ideal-point models existed):
-#: top-1 after each comparison, participants 0-2 of seed 5, beta 5 known.
+#: top-1 after each comparison, participants 0-2 of seed 5, beta 5 known, one BLAS thread
+#: (numpy 2.3.5 and 2.4.6 alike; with two OpenBLAS threads on an AMD EPYC, numpy 2.3.5 gave
+#: participant 0 other picks after comparisons 7 to 10: tests/conftest.py).
 RECORDED_TOP1 = [
-    [0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 0, 1],
+    [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1],
     [0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1],
     [0, 1, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1],
 ]

@@ -100,7 +100,11 @@ class _Sensed(NamedTuple):
         if not len(self.time_s):
             return other
         return _Sensed(
-            *(np.concatenate([mine, theirs]) for mine, theirs in zip(self, other, strict=True))
+            np.concatenate([self.time_s, other.time_s]),
+            np.concatenate([self.hip_angle_deg, other.hip_angle_deg]),
+            np.concatenate([self.hip_velocity_deg_s, other.hip_velocity_deg_s]),
+            np.concatenate([self.phase_pct, other.phase_pct]),
+            np.concatenate([self.heel_strike, other.heel_strike]),
         )
 
 

@@ -2,21 +2,24 @@
 
 Std is the sample standard deviation (ddof = 1, as MATLAB's ``std``), undefined for one subject.
 The PR test pairs each subject's mean PR of chosen profiles with that of discarded profiles
-(subjects with both) in a two-sided Wilcoxon signed-rank test (``scipy.stats.wilcoxon``,
-exact for small n; zero differences are dropped, as scipy's default ``zero_method="wilcox"``
-does). With m non-zero differences the exact two-sided test cannot give a p-value below
+(subjects with both) in a two-sided Wilcoxon signed-rank test. Zero differences are dropped
+(scipy's default ``zero_method="wilcox"``) and tied magnitudes share their average rank. The
+p-value is exact for any m: the distribution of the sum of positive ranks over all 2^m
+equally likely signs, counted by dynamic programming over the doubled (integer) ranks, and
+p = P(|T+ - mean| >= |t+ - mean|). That is scipy.stats.wilcoxon's exact p-value without ties
+and its permutation p-value with them, which scipy 1.17 computes by resampling in about 0.7 s
+for twelve subjects, here in well under a millisecond. With m non-zero differences the exact
+two-sided test cannot give a p-value below
 ``2 / 2^m`` (every sign the same), which reaches ``ALPHA`` = 0.05 only from m =
 ``MIN_INFORMATIVE_N`` = 6: below that the test reports "not informative" and no p-value
 (m = 5 gives at best p = 0.0625 whatever the data). When every difference is zero it reports
-"all differences zero". scipy.stats is imported only when a test is run (it costs about half
-a second to import).
+"all differences zero".
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -94,9 +97,24 @@ def paired_test(pairs: Sequence[tuple[float, float]]) -> PairedTest:
         return PairedTest(n, STATUS_ALL_ZERO, None, None, median)
     if nonzero < MIN_INFORMATIVE_N:
         return PairedTest(n, STATUS_NOT_INFORMATIVE, None, None, median)
-    from scipy import stats  # only for an informative test
+    statistic, p_value = signed_rank_test(difference[difference != 0])
+    return PairedTest(n, STATUS_OK, statistic, p_value, median)
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # scipy warns about small samples and ties
-        result = stats.wilcoxon(chosen, discarded, alternative="two-sided")
-    return PairedTest(n, STATUS_OK, float(result.statistic), float(result.pvalue), median)
+
+def signed_rank_test(difference: np.ndarray) -> tuple[float, float]:
+    """The two-sided exact signed-rank test of non-zero ``difference``: min(T+, T-) and p."""
+    magnitude = np.abs(difference)
+    _, group, count = np.unique(magnitude, return_inverse=True, return_counts=True)
+    first = np.concatenate([[0], np.cumsum(count)[:-1]])  # 0-based start of each tie group
+    doubled = (2 * first + count + 1)[group]  # twice the average rank: an integer
+    total = int(doubled.sum())
+    positive = int(doubled[difference > 0].sum())
+    # null distribution of the doubled T+: each rank in or out with probability 1/2
+    distribution = np.zeros(total + 1)
+    distribution[0] = 1.0
+    for rank in doubled.tolist():
+        distribution[rank:] = 0.5 * (distribution[rank:] + distribution[:-rank].copy())
+        distribution[:rank] *= 0.5
+    distance = np.abs(2 * np.arange(total + 1) - total)  # |2 T+ - total|, in doubled units
+    p_value = float(distribution[distance >= abs(2 * positive - total)].sum())
+    return min(positive, total - positive) / 2.0, min(p_value, 1.0)

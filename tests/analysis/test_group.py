@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -17,6 +18,7 @@ from prefex_cli.analysis.group import (
     STATUS_OK,
     group_metrics,
     paired_test,
+    signed_rank_test,
 )
 from prefex_cli.analysis.render.captions import describe_test
 from prefex_cli.analysis.subject import analyze_subject
@@ -65,6 +67,33 @@ def test_wilcoxon_exact_p_for_six_subjects_all_lower() -> None:
     assert test.p_value == pytest.approx(2 / 64)
     assert test.statistic == pytest.approx(0.0)
     assert test.median_difference == pytest.approx(-0.35)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_exact_p_value_is_scipys_with_and_without_ties(seed: int) -> None:
+    from scipy import stats
+
+    rng = np.random.default_rng(seed)
+    n = 6 + seed  # 6 to 11 subjects
+    distinct = rng.normal(0.1, 0.3, n)
+    tied = np.round(distinct, 1)  # tied magnitudes, and perhaps a zero
+    expected = stats.wilcoxon(distinct, method="exact")
+    assert signed_rank_test(distinct) == pytest.approx((expected.statistic, expected.pvalue))
+    nonzero = tied[tied != 0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        permutation = stats.wilcoxon(nonzero)  # scipy's exact permutation p-value with ties
+    assert len(np.unique(np.abs(nonzero))) < len(nonzero)
+    assert signed_rank_test(nonzero) == pytest.approx((permutation.statistic, permutation.pvalue))
+
+
+def test_ties_share_their_average_rank_by_hand() -> None:
+    # |d| = 1, 1, 2, 3, 4, 5 -> ranks 1.5, 1.5, 3, 4, 5, 6; one negative of rank 1.5: T- = 1.5.
+    # Doubled ranks 3, 3, 6, 8, 10, 12 (total 42); the doubled T- = 3 or fewer: T- in {0, 3}
+    # ({} and each of the two 3s), so P(T- <= 1.5) = 3 / 64 and two-sided p = 6 / 64.
+    statistic, p_value = signed_rank_test(np.array([-1.0, 1.0, 2.0, 3.0, 4.0, 5.0]))
+    assert statistic == 1.5
+    assert p_value == pytest.approx(6 / 64)
 
 
 def test_two_subjects_are_reported_as_not_informative_in_words() -> None:

@@ -44,8 +44,9 @@ METHOD_NOTES = (
     "within half a stride.",
     "Validation: a group counts as passed when the preferred profile was chosen in more than "
     "half of that group's comparisons ('about equal' is not chosen).",
-    "Group test: two-sided Wilcoxon signed-rank test (scipy.stats.wilcoxon, exact for small "
-    "n) of PR chosen vs PR discarded, one pair per subject, zero differences dropped. With m "
+    "Group test: two-sided Wilcoxon signed-rank test, exact (over all 2^m signs; tied "
+    "magnitudes share their average rank), of PR chosen vs PR discarded, one pair per "
+    "subject, zero differences dropped. With m "
     "non-zero differences the smallest p an exact two-sided test can give is 2 / 2^m, below "
     "0.05 only from m = 6: with fewer the test is reported as not informative, without a "
     "p-value.",

@@ -53,6 +53,7 @@ from bench.studies import (
     MIN_BIN,
     REPORT_SEEDS,
     Traces,
+    calibrated_worst_gap,
     calibration,
     cell,
     condition_traces,
@@ -213,8 +214,12 @@ def _calibration_tables(runs: Runs) -> dict[str, Any]:
     for key in MAIN:
         rows = calibration(pooled(runs.default[key]), COMPARISONS)
         gap = worst_gap(rows)
+        floor = calibrated_worst_gap(pooled(runs.default[key]), COMPARISONS)
         label = CONDITIONS[key].label if key in CONDITIONS else "half linear, half ideal-point"
-        print(f"{label}: worst gap {gap:.3f} over bins of >= {MIN_BIN} (target <= 0.07)\n")
+        print(
+            f"{label}: worst gap {gap:.3f} over bins of >= {MIN_BIN} (target <= 0.07; a "
+            f"perfectly calibrated learner's worst gap on these claims: {floor:.3f}, 95 %)\n"
+        )
         print("| P(best) | participants | claimed | observed (binomial se) | gap |")
         print("|---|---|---|---|---|")
         for row in rows:
@@ -226,7 +231,7 @@ def _calibration_tables(runs: Runs) -> dict[str, Any]:
                 f"{row['observed']:.3f} ({se:.3f}) | {row['gap']:+.3f} |"
             )
         print()
-        results[key] = {"worst_gap": gap, "bins": rows}
+        results[key] = {"worst_gap": gap, "calibrated_worst_gap_95": floor, "bins": rows}
     return results
 
 

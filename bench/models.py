@@ -38,6 +38,7 @@ from bench.studies import (
     MIXED_LABEL,
     TUNING_SEEDS,
     Traces,
+    calibrated_worst_gap,
     calibration,
     cell,
     condition_traces,
@@ -90,14 +91,16 @@ def _parse() -> argparse.Namespace:
 def row(label: str, model: str, per_seed: dict[int, Traces], k: int) -> dict[str, Any]:
     figures = over_seeds(per_seed, k)
     gap = worst_gap(calibration(pooled(per_seed), k))
+    floor = calibrated_worst_gap(pooled(per_seed), k)
     print(
         f"| {label} | {model} | {cell(figures['top1'])} | {cell(figures['regret'])} | "
-        f"{cell(figures['alignment'])} | {cell(figures['p_best'])} | {gap:.3f} | "
+        f"{cell(figures['alignment'])} | {cell(figures['p_best'])} | {gap:.3f} | {floor:.3f} | "
         f"{cell(figures['misfit'])} |",
         flush=True,
     )
     return {name: {"mean": v[0], "se": v[1]} for name, v in figures.items()} | {
-        "calibration_worst_gap": gap
+        "calibration_worst_gap": gap,
+        "calibrated_worst_gap_95": floor,
     }
 
 
@@ -119,9 +122,10 @@ def main() -> None:
     )
     header = (
         "| participants | model | top-1 | regret (mean) | alignment (median) | "
-        "P(best) claimed | calibration worst gap | fit check flags |"
+        "P(best) claimed | calibration worst gap | a calibrated learner's worst gap (95 %) | "
+        "fit check flags |"
     )
-    print(header + "\n|---|---|---|---|---|---|---|---|")
+    print(header + "\n|---|---|---|---|---|---|---|---|---|")
     results: dict[str, Any] = {}
     for model in args.models.split(","):
         base = SimulationConfig(

@@ -179,6 +179,26 @@ def worst_gap(rows: list[dict[str, Any]]) -> float:
     return max(gaps) if gaps else float("nan")
 
 
+def calibrated_worst_gap(
+    traces: Sequence[ParticipantTrace], comparison: int, draws: int = 4000, quantile: float = 0.95
+) -> float:
+    """The worst gap that a perfectly calibrated learner would show ``quantile`` of the time on
+    these participants: each one's hit drawn with the probability the learner claimed, the
+    same bins, the largest |observed - predicted| over bins of at least MIN_BIN. A bin of 30
+    claiming 0.3 has a binomial standard error of 0.08 on its own, so a worst gap is to be read
+    against this floor."""
+    predicted = np.array([t.p_best_preferred[comparison - 1] for t in traces])
+    bins = np.clip(np.digitize(predicted, CALIBRATION_EDGES) - 1, 0, len(CALIBRATION_EDGES) - 2)
+    hits = np.random.default_rng(0).random((draws, len(predicted))) < predicted
+    worst = np.full(draws, np.nan)
+    for b in range(len(CALIBRATION_EDGES) - 1):
+        inside = bins == b
+        if inside.sum() >= MIN_BIN:
+            gap = np.abs(hits[:, inside].mean(axis=1) - predicted[inside].mean())
+            worst = np.fmax(worst, gap)
+    return float(np.quantile(worst, quantile))
+
+
 def pooled(per_seed: dict[int, Traces]) -> list[ParticipantTrace]:
     return [trace for traces in per_seed.values() for trace in traces]
 

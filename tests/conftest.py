@@ -14,11 +14,21 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import compileall
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Compile prefex_cli's bytecode once, in the controller. The suite starts about 170
+    ``python -m prefex_cli`` processes from the source tree; where PYTHONDONTWRITEBYTECODE is
+    set (as on this project's machines) each of them would compile every module it imports
+    again, about 0.15 s of CPU apiece."""
+    if not hasattr(config, "workerinput"):
+        compileall.compile_dir(REPO / "prefex_cli", quiet=1)
 
 
 @pytest.fixture(scope="session")

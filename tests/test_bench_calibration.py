@@ -1,0 +1,48 @@
+"""bench/studies.py's floor for the calibration gap: what a perfectly calibrated learner shows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bench.studies import calibrated_worst_gap
+from prefex_cli.simulate import ParticipantTrace
+
+
+def _traces(claims: list[float]) -> list[ParticipantTrace]:
+    one = np.ones(1)
+    return [
+        ParticipantTrace(
+            index=i,
+            alignment=one,
+            top1=np.zeros(1, dtype=bool),
+            regret=one,
+            repeated=np.zeros(1, dtype=bool),
+            update_ms=one,
+            query_ms=one,
+            p_best_preferred=np.array([p]),
+            expected_regret=one,
+            misfit=np.zeros(1, dtype=bool),
+            bayes_factor=one,
+            preference="linear",
+            stopped_at=1,
+            linear_fit=1.0,
+        )
+        for i, p in enumerate(claims)
+    ]
+
+
+def test_one_bin_of_a_hundred_claiming_one_half_is_binomial() -> None:
+    # 100 hits drawn with probability 0.55: their rate has a standard deviation of
+    # sqrt(0.55 x 0.45 / 100) = 0.050, so it is within 1.96 x 0.050 = 0.098 of 0.55 about 95 %
+    # of the time (the count is discrete: the quantile is 0.09 or 0.10)
+    floor = calibrated_worst_gap(_traces([0.55] * 100), 1)
+    assert floor == pytest.approx(0.10, abs=0.011)
+
+
+def test_more_bins_raise_the_floor_and_small_bins_are_left_out() -> None:
+    one_bin = calibrated_worst_gap(_traces([0.35] * 60), 1)
+    two_bins = calibrated_worst_gap(_traces([0.35] * 60 + [0.65] * 60), 1)
+    assert two_bins > one_bin
+    assert calibrated_worst_gap(_traces([0.35] * 60 + [0.95] * 29), 1) == one_bin
+    assert np.isnan(calibrated_worst_gap(_traces([0.35] * 29), 1))

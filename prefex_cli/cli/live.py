@@ -218,16 +218,21 @@ class LiveDisplay:
         return [
             Text(
                 f"torque (right) {sparkline(torque[-self.width :], -10, 10)} "
-                f"{torque[-1] if torque.size else 0:+5.1f} Nm"
+                f"{_signed(torque[-1] if torque.size else 0.0)} Nm"
             ),
             Text(
                 f"hip angle      {sparkline(angle[-self.width :], -25, 35)} "
-                f"{angle[-1] if angle.size else 0:+5.1f} deg"
+                f"{_signed(angle[-1] if angle.size else 0.0)} deg"
             ),
             Text.assemble(
                 f"gait phase {self.phase_pct:5.1f} %GC   link: ", (str(self.link), link_style)
             ),
         ]
+
+
+def _signed(value: float) -> str:
+    """``+5.1f``, without the "-0.0" of a sensor's noise about zero (-0.0 + 0.0 is +0.0)."""
+    return f"{round(float(value), 1) + 0.0:+5.1f}"
 
 
 def learning_table(shown: LearningShown) -> Group:

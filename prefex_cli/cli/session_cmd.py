@@ -272,7 +272,8 @@ def _print_resume(plan: ResumePlan) -> None:
     settings = plan.settings
     segments = "" if len(chain.segments) == 1 else f" ({len(chain.segments)} segments)"
     console.print(
-        f"Resuming {settings.subject}'s session{segments}: {plan.replayed} answers replayed, "
+        f"Resuming {settings.subject}'s session{segments}: {plan.replayed} "
+        f"answer{'' if plan.replayed == 1 else 's'} replayed, "
         f"continuing at comparison {plan.replayed + 1} of {settings.protocol.comparisons} "
         f"on {settings.exo.address}, {'virtual clock' if settings.fast else 'real time'}.",
         markup=False,

@@ -55,7 +55,8 @@ class SalvageReport:
         )
         return (
             f"Recovered {total} messages ({self.duration_s:.1f} s, {self.comparisons} "
-            f"answered comparisons) from {self.source} into {self.out_path}; {state}"
+            f"answered comparison{'' if self.comparisons == 1 else 's'}) from {self.source} "
+            f"into {self.out_path}; {state}"
         )
 
 

@@ -50,3 +50,14 @@ def test_after_a_pause_the_phase_s_own_prompt_comes_back_and_a_new_phase_drops_i
     display.phase_started(PhaseInfo(Phase.TRIAL_A, "Comparison 2 of 2", 2, 2, "#3", 17.0, 37.0))
     assert "Comparison 2 of 2 · Trial A" in _shown(display)
     assert ANSWER_PROMPT not in _shown(display)
+
+
+def test_a_sensor_s_noise_about_zero_reads_plus_zero_not_minus_zero() -> None:
+    display = _display()
+    display.torque.extend([1.0, -0.04])  # what a sensor reads with the assistance off
+    display.angle.extend([-0.03])
+    shown = _shown(display)
+    assert "+0.0 Nm" in shown and "+0.0 deg" in shown
+    assert "-0.0" not in shown
+    display.torque.append(-0.06)  # -0.1 is a reading, not noise about zero
+    assert "-0.1 Nm" in _shown(display)

@@ -121,7 +121,7 @@ def test_q_stops_with_the_exact_resume_command_and_resume_continues(tmp_path: Pa
     assert "Error" not in flat
     second = Terminal(["session", "--resume", str(out), "--out", str(tmp_path / "s-2.mcap")])
     try:
-        second.wait_for("Resuming P2's session: 1 answers replayed, continuing at comparison 2")
+        second.wait_for("Resuming P2's session: 1 answer replayed, continuing at comparison 2")
         second.wait_for("Comparison 2 of 2 · Answer")
         second.press("a")
         assert second.wait_exit() == 0, second.text()

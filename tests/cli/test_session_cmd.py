@@ -212,7 +212,8 @@ def test_kill_9_then_resume_gives_the_uninterrupted_result(
             final = _final(crashed)
         else:
             assert result.returncode == 0, result.stderr
-            assert f"{answered} answers replayed" in result.stdout
+            replayed = "1 answer replayed" if answered == 1 else f"{answered} answers replayed"
+            assert replayed in result.stdout
             final = _final(resumed)
         for key in ("pair", "answer", "preferred_id", "weights_mean", "p_best"):
             assert getattr(final, key) == getattr(expected, key), (attempt, answered, key)

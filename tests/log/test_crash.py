@@ -91,6 +91,11 @@ def test_salvage_rewrites_a_cut_file_into_a_finished_one(
     )
     state = [line for line in inspection_lines(inspect_file(out)) if line.startswith("State")]
     assert state == [f"State:       salvaged from {cut} (its end was lost)"]
+    one = salvage(
+        _save(tmp_path / "one.mcap", small_session.data[: small_session.learning_ends[0] + 500]),
+        tmp_path / "one-salvaged.mcap",
+    )
+    assert one.comparisons == 1 and "s, 1 answered comparison) from" in one.summary()
     again = salvage(out, tmp_path / "again.mcap")  # a salvage of a salvage stays "end lost"
     assert again.end_lost and read_session(tmp_path / "again.mcap").truncated
 

@@ -22,12 +22,15 @@ For each condition pair it prints, after comparisons 6, 12 and the last, the fal
 detections of the threshold in force, then for false-alarm rates of 5, 10 and 20 % (chosen on
 the linear people themselves: the best any threshold could do) the detection rate among the
 ideal-point people a linear model cannot fit (R^2 < 0.5 over the batch, the issue's target
-group) and among all of them, with binomial standard errors, and the AUC. Ends with one line
-of JSON.
+group) and among all of them, with binomial standard errors, and the AUC. Those thresholds
+are chosen on the people they are reported on. ``--tune-on SEEDS`` chooses one honestly: on
+the linear people of those other seeds, the lowest K whose false alarms plus two binomial
+standard errors stay within 10 % (the rule MISFIT_BAYES_FACTOR was chosen by), reported on
+``--seeds`` as the row "tuned". Ends with one line of JSON.
 
     python -m bench.fit_power [--seeds 101,...,110] [--participants 200] [--comparisons 20]
                               [--beta known,inferred] [--acquisition SCHEDULE] [--at 12,14]
-                              [--jobs 2] [--cache DIR] [--quick]
+                              [--tune-on 21,...,25] [--jobs 2] [--cache DIR] [--quick]
 
 With ``--comparisons 20`` and the default seeds and participants it reuses bench.learning's
 cached runs (same study settings) and runs the ideal-point people with beta known anew
@@ -93,8 +96,23 @@ def rate(flags: NDArray[np.bool_]) -> tuple[float, float]:
     return p, float(np.sqrt(p * (1.0 - p) / len(flags)))
 
 
+def tuned_threshold(linear: NDArray[np.float64], limit: float = 0.10) -> float:
+    """The lowest log K whose false alarms (flags: log K >= it) plus two binomial standard
+    errors stay within ``limit`` on these linear people's log Bayes factors."""
+    candidates = np.unique(linear)
+    n = len(linear)
+    for threshold in candidates:
+        p = float(np.mean(linear >= threshold))
+        if p + 2.0 * np.sqrt(p * (1.0 - p) / n) <= limit:
+            return float(threshold)
+    return float("inf")
+
+
 def figures(
-    linear_runs: dict[int, Traces], ideal_runs: dict[int, Traces], comparison: int
+    linear_runs: dict[int, Traces],
+    ideal_runs: dict[int, Traces],
+    comparison: int,
+    tuned: float | None = None,
 ) -> dict[str, Any]:
     linear, ideal = pooled(linear_runs), pooled(ideal_runs)
     lin = log_factors(linear, comparison)
@@ -122,6 +140,13 @@ def figures(
             )
         },
     }
+    if tuned is not None:
+        result["tuned"] = {
+            "bayes_factor": float(np.exp(tuned)),
+            "false_alarms": rate(lin >= tuned),
+            "detected_unfit": rate(unfit >= tuned),
+            "detected_all": rate(every >= tuned),
+        }
     for false_alarms in FALSE_ALARM_RATES:
         threshold = float(np.quantile(lin, 1.0 - false_alarms))
         result["roc"].append(
@@ -150,6 +175,13 @@ def show(label: str, result: dict[str, Any]) -> None:
         f"{_pct(force['false_alarms'])} | {_pct(force['detected_unfit'])} | "
         f"{_pct(force['detected_all'])} | {picks} |"
     )
+    if "tuned" in result:
+        tuned = result["tuned"]
+        print(
+            f"| {label} | {k} | K >= {tuned['bayes_factor']:.2f} (tuned) | "
+            f"{_pct(tuned['false_alarms'])} | {_pct(tuned['detected_unfit'])} | "
+            f"{_pct(tuned['detected_all'])} | | |"
+        )
     for row in result["roc"]:
         print(
             f"| {label} | {k} | K > {row['bayes_factor']:.2f} | "
@@ -172,6 +204,9 @@ def main() -> None:
     )
     parser.add_argument(
         "--at", default=None, help="comparisons to report after (default: 6, 12 and the last)"
+    )
+    parser.add_argument(
+        "--tune-on", default=None, help="seeds to choose the flag threshold on (its linear people)"
     )
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--cache", type=Path, default=None)
@@ -212,7 +247,21 @@ def main() -> None:
             key: condition_traces(base, CONDITIONS[key], seeds, args.cache, lambda _: None)
             for key in (linear_key, ideal_key)
         }
-        results[label] = [figures(runs[linear_key], runs[ideal_key], k) for k in checkpoints]
+        thresholds: dict[int, float | None] = dict.fromkeys(checkpoints)
+        if args.tune_on is not None:
+            tuning = pooled(
+                condition_traces(
+                    base,
+                    CONDITIONS[linear_key],
+                    [int(seed) for seed in args.tune_on.split(",")],
+                    args.cache,
+                    lambda _: None,
+                )
+            )
+            thresholds = {k: tuned_threshold(log_factors(tuning, k)) for k in checkpoints}
+        results[label] = [
+            figures(runs[linear_key], runs[ideal_key], k, thresholds[k]) for k in checkpoints
+        ]
         for result in results[label]:
             show(f"{label}", result)
     print(
@@ -221,6 +270,7 @@ def main() -> None:
                 "seeds": seeds,
                 "participants": args.participants,
                 "acquisition": args.acquisition,
+                "tune_on": args.tune_on,
                 "results": results,
             }
         )

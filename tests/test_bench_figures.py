@@ -1,4 +1,4 @@
-"""bench/studies.py's floor for the calibration gap: what a perfectly calibrated learner shows."""
+"""bench/studies.py's floor for the calibration gap, and bench/fit_power.py's tuned threshold."""
 
 from __future__ import annotations
 
@@ -46,3 +46,14 @@ def test_more_bins_raise_the_floor_and_small_bins_are_left_out() -> None:
     assert two_bins > one_bin
     assert calibrated_worst_gap(_traces([0.35] * 60 + [0.95] * 29), 1) == one_bin
     assert np.isnan(calibrated_worst_gap(_traces([0.35] * 29), 1))
+
+
+def test_the_fit_threshold_is_tuned_with_two_standard_errors_of_margin() -> None:
+    from bench.fit_power import tuned_threshold
+
+    # 100 distinct log factors 0..99, flagged at >= t: t = 95 flags 5 %, and 0.05 + 2 x
+    # sqrt(0.05 x 0.95 / 100) = 0.094 <= 0.10; t = 94 flags 6 %: 0.06 + 0.047 = 0.107 > 0.10
+    assert tuned_threshold(np.arange(100.0)) == 95.0
+    # 1,000 people: 8.2 % + 2 x 0.87 % = 9.9 % passes, 8.3 % + 1.74 % = 10.04 % does not
+    assert tuned_threshold(np.arange(1000.0)) == 918.0
+    assert tuned_threshold(np.zeros(10)) == float("inf")  # everyone flagged at any threshold

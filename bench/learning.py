@@ -80,9 +80,9 @@ TARGETS = {  # (top-1 >=, median alignment >=, regret <=)
     "mixed_inferred": (0.42, None, 0.10),
 }
 #: Reproduction on seed 0, as the README carried them: (top-1, median alignment, regret), on
-#: the machine of 2026-12-15. The figures depend on the machine's BLAS kernels: on 2026-12-22's
-#: (AMD EPYC, OpenBLAS's Haswell kernels) the same code gives (0.525, 0.850, 0.055) and
-#: (0.350, 0.829, 0.098).
+#: the machine of 2026-12-13 (d104de5). The figures depend on the machine's BLAS kernels: on
+#: 2026-12-22's (AMD EPYC, OpenBLAS's Haswell kernels) the same code gives (0.525, 0.850,
+#: 0.055) and (0.350, 0.829, 0.098).
 RECORDED = {"linear, beta 5": (0.495, 0.864, 0.059), "aprel": (0.380, 0.845, 0.083)}
 STOP_RULES = (
     *(StopRule(expected_regret=t, min_comparisons=6, max_comparisons=20) for t in (0.03, 0.05)),

@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy as np
 
-from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR
 from prefex_cli.learning.models import LearningModel
 from prefex_cli.simulate import (
     ParticipantTrace,
@@ -69,12 +68,13 @@ def run_traces(config: SimulationConfig, cache: Path | None) -> Traces:
 
 
 def reflagged(traces: Traces, config: SimulationConfig) -> Traces:
-    """The fit check's flags recomputed from the recorded Bayes factors at MISFIT_BAYES_FACTOR
-    (a cached study may have been simulated under another threshold; ``average`` is never
-    flagged, fit.py)."""
-    if config.learner_settings(0).resolved_model is LearningModel.AVERAGE:
+    """The fit check's flags recomputed from the recorded Bayes factors at the settings'
+    fit_threshold (a cached study may have been simulated under another threshold;
+    ``average`` is never flagged, fit.py)."""
+    settings = config.learner_settings(0)
+    if settings.resolved_model is LearningModel.AVERAGE:
         return traces
-    return tuple(replace(t, misfit=t.bayes_factor >= MISFIT_BAYES_FACTOR) for t in traces)
+    return tuple(replace(t, misfit=t.bayes_factor >= settings.fit_threshold) for t in traces)
 
 
 def _traces(config: SimulationConfig, cache: Path | None) -> Traces:

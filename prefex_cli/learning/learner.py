@@ -246,6 +246,7 @@ class Learner:
             self.families.linear.log_evidence,
             self.families.ideal.log_evidence,
             self.families.family_probabilities()[0],
+            self.settings.fit_threshold,
         )
 
     def stop_decision(self, planned: int | None = None) -> StopDecision:

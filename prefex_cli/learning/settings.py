@@ -8,7 +8,8 @@ it the section.
 
 Every value has a documented range, checked here once (the README's protocol-key table
 repeats it): beta in (0, 100] or infer; beta_prior 0.01 <= min <= max <= 100; equal_delta in
-[0, 2]; prior_samples in [100, 1,000,000]; linear_prior in [0.01, 0.99]; the stop rule's
+[0, 2]; prior_samples in [100, 1,000,000]; linear_prior in [0.01, 0.99]; fit_threshold in
+[1, 1000]; the stop rule's
 values (stopping.py); seed >= 0; scoring_samples in [10, 100,000]; resample_threshold in
 (0, 1]; move_sweeps in [1, 100]. A beta above 100 on features scaled to [0, 1] is a participant
 who never errs, and more particles than a million only cost memory.
@@ -24,6 +25,7 @@ from typing import Any
 from ..errors import InvalidSetting, UsageError
 from ..yaml_section import Section
 from .acquisition import ACQUISITION_NAMES, LINEAR_ONLY_ACQUISITIONS
+from .fit import MISFIT_BAYES_FACTOR
 from .models import LEARNING_MODELS, LearningModel, resolve_model
 from .pairs import PairLimits
 from .schedule import (
@@ -41,6 +43,7 @@ BETA_PRIOR_RANGE = (0.01, 100.0)
 EQUAL_DELTA_MAX = 2.0
 PRIOR_SAMPLES_RANGE = (100, 1_000_000)
 LINEAR_PRIOR_RANGE = (0.01, 0.99)
+FIT_THRESHOLD_RANGE = (1.0, 1000.0)
 SCORING_SAMPLES_RANGE = (10, 100_000)
 MOVE_SWEEPS_RANGE = (1, 100)
 
@@ -76,7 +79,9 @@ class LearnerSettings:
     mode: a :class:`LearningMode`; ``acquisition``, ``exclude_asked`` and ``shuffle_order``
     left as None take the mode's defaults. model: the reward model decided with (models.py;
     ``resolved_model`` is ``auto`` resolved); linear_prior: the prior probability of the linear
-    family in the ``average`` model; stop: when a session may end early (stopping.py).
+    family in the ``average`` model; stop: when a session may end early (stopping.py);
+    fit_threshold: the Bayes factor at which the fit check warns (fit.py; the default was
+    tuned for the default pairs, bench.fit_power --tune-on tunes one for other schedules).
     acquisition: an acquisition schedule (schedule.py), or ``auto`` for the one measured best
     for the model and for how beta is treated; ``schedule`` is the resolved one. beta: fixed
     rationality, or None to infer it with a log-uniform prior over ``beta_prior``.
@@ -103,6 +108,7 @@ class LearnerSettings:
     shuffle_order: bool
     linear_prior: float
     stop: StopRule
+    fit_threshold: float = MISFIT_BAYES_FACTOR
     pair_limits: PairLimits = field(default_factory=PairLimits)
 
     def __init__(
@@ -123,6 +129,7 @@ class LearnerSettings:
         model: LearningModel | str = LearningModel.AUTO,
         linear_prior: float = 0.5,
         stop: StopRule | None = None,
+        fit_threshold: float = MISFIT_BAYES_FACTOR,
     ) -> None:
         checked_mode = _mode(mode)
         defaults = MODE_DEFAULTS[checked_mode]
@@ -144,6 +151,7 @@ class LearnerSettings:
             "shuffle_order": defaults.shuffle_order if shuffle_order is None else shuffle_order,
             "linear_prior": _in_range("linear_prior", linear_prior, *LINEAR_PRIOR_RANGE),
             "stop": NO_STOP if stop is None else stop,
+            "fit_threshold": _in_range("fit_threshold", fit_threshold, *FIT_THRESHOLD_RANGE),
             "pair_limits": PairLimits() if pair_limits is None else pair_limits,
         }
         for name in ("exclude_asked", "shuffle_order"):
@@ -187,6 +195,7 @@ class LearnerSettings:
             "prior_samples": self.prior_samples,
             "linear_prior": self.linear_prior,
             "stop": self.stop.to_document(),
+            "fit_threshold": self.fit_threshold,
         }
 
 
@@ -214,6 +223,7 @@ def parse_learning(section: Section) -> LearnerSettings:
         "prior_samples": section.raw("prior_samples", 20000),
         "model": section.raw("model", LearningModel.AUTO.value),
         "linear_prior": section.raw("linear_prior", 0.5),
+        "fit_threshold": section.raw("fit_threshold", MISFIT_BAYES_FACTOR),
     }
     try:
         values["stop"] = _parse_stop(section)

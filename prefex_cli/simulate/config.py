@@ -120,6 +120,7 @@ class SimulationConfig:
                 model="linear" if self.mode == "aprel" else learning.model,
                 linear_prior=learning.linear_prior,
                 stop=learning.stop,
+                fit_threshold=learning.fit_threshold,
             )
         )
         return replace(
@@ -157,6 +158,7 @@ class SimulationConfig:
             "model": settings.resolved_model.value,
             "linear_prior": settings.linear_prior,
             "stop": settings.stop.to_document(),
+            "fit_threshold": settings.fit_threshold,
         }
 
 

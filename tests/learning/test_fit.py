@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+import yaml
 
 from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, fit_check
+from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.models import LearningModel
+from prefex_cli.learning.settings import LearnerSettings, parse_learning
+from prefex_cli.yaml_section import Section
 
 
 def test_a_linear_model_is_flagged_when_the_ideal_family_explains_the_answers_better() -> None:
@@ -52,3 +57,27 @@ def test_the_average_model_is_never_flagged_and_says_what_the_answers_favour() -
     assert check.message == (
         "the answers favour the ideal-point family (P 0.98); the learner averages both"
     )
+
+
+def test_the_learner_warns_at_the_protocol_s_threshold() -> None:
+    features = np.random.default_rng(3).random((8, 6))
+    checks = {}
+    for threshold in (1.0, MISFIT_BAYES_FACTOR, 1000.0):
+        learner = Learner(features, LearnerSettings(prior_samples=2000, fit_threshold=threshold))
+        for i, j, answer in ((0, 1, "A"), (2, 3, "B"), (4, 5, "A"), (6, 7, "B")):
+            learner.record(i, j, answer)
+        checks[threshold] = learner.fit_check()
+    factors = {check.bayes_factor for check in checks.values() if check is not None}
+    assert len(factors) == 1  # the same answers, the same evidence: only the threshold moves
+    for threshold, check in checks.items():
+        assert check is not None and check.threshold == threshold
+        assert check.misfit == (check.bayes_factor >= threshold)
+    assert not checks[1000.0].misfit and checks[1000.0].message.endswith("below 1000)")
+
+
+def test_a_protocol_sets_the_threshold_and_records_it() -> None:
+    section = yaml.safe_load("learning:\n  fit_threshold: 1.85\n")["learning"]
+    settings = parse_learning(Section("p.yaml", "learning", section))
+    assert settings.fit_threshold == 1.85
+    assert settings.to_document()["fit_threshold"] == 1.85
+    assert LearnerSettings().fit_threshold == MISFIT_BAYES_FACTOR

@@ -52,6 +52,8 @@ BAD = [
     ("prior_samples: many", "learning.prior_samples: expected a whole number >= 100, got 'many'"),
     ("linear_prior: 0", "learning.linear_prior: expected a number in [0.01, 0.99], got 0"),
     ("linear_prior: 1.0", "learning.linear_prior: expected a number in [0.01, 0.99], got 1.0"),
+    ("fit_threshold: 0.5", "learning.fit_threshold: expected a number in [1, 1000], got 0.5"),
+    ("fit_threshold: high", "learning.fit_threshold: expected a number in [1, 1000], got 'high'"),
     (
         "stop: sometimes",
         "learning.stop: expected none, auto, or a mapping of p_best, expected_regret, "

@@ -57,7 +57,8 @@ MISTAKES = [
     (
         HEADER + "axes:\n  learning.acquistion: [auto]\n",
         "axes.learning.acquistion: unknown key (known keys here: acquisition, beta, "
-        "beta_prior, equal_delta, exclude_asked, linear_prior, mode, model, prior_samples, stop)",
+        "beta_prior, equal_delta, exclude_asked, fit_threshold, linear_prior, mode, model, "
+        "prior_samples, stop)",
     ),
     (
         HEADER + "axes:\n  learning.acquisition: [auto, bogus]\n",

@@ -72,7 +72,8 @@ def test_the_learner_warns_at_the_protocol_s_threshold() -> None:
     for threshold, check in checks.items():
         assert check is not None and check.threshold == threshold
         assert check.misfit == (check.bayes_factor >= threshold)
-    assert not checks[1000.0].misfit and checks[1000.0].message.endswith("below 1000)")
+    strict = checks[1000.0]
+    assert strict is not None and not strict.misfit and strict.message.endswith("below 1000)")
 
 
 def test_a_protocol_sets_the_threshold_and_records_it() -> None:

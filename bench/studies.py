@@ -150,13 +150,19 @@ def over_seeds(per_seed: dict[int, Traces], comparison: int) -> dict[str, tuple[
     return {name: mean_se([f[name] for f in figures]) for name in figures[0]}
 
 
+def _claims(traces: Sequence[ParticipantTrace], comparison: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each participant's claimed P(best) of the preferred profile, and its calibration bin."""
+    predicted = np.array([t.p_best_preferred[comparison - 1] for t in traces])
+    bins = np.clip(np.digitize(predicted, CALIBRATION_EDGES) - 1, 0, len(CALIBRATION_EDGES) - 2)
+    return predicted, bins
+
+
 def calibration(traces: Sequence[ParticipantTrace], comparison: int) -> list[dict[str, Any]]:
     """Per P(best) bin: participants, mean predicted P(best) of the preferred profile, observed
     top-1 rate, and their gap (all participants of all seeds pooled)."""
-    predicted = np.array([t.p_best_preferred[comparison - 1] for t in traces])
+    predicted, bins = _claims(traces, comparison)
     observed = np.array([t.top1[comparison - 1] for t in traces], dtype=float)
     rows = []
-    bins = np.clip(np.digitize(predicted, CALIBRATION_EDGES) - 1, 0, len(CALIBRATION_EDGES) - 2)
     for b in range(len(CALIBRATION_EDGES) - 1):
         inside = bins == b
         if not np.any(inside):
@@ -187,8 +193,7 @@ def calibrated_worst_gap(
     same bins, the largest |observed - predicted| over bins of at least MIN_BIN. A bin of 30
     claiming 0.3 has a binomial standard error of 0.08 on its own, so a worst gap is to be read
     against this floor."""
-    predicted = np.array([t.p_best_preferred[comparison - 1] for t in traces])
-    bins = np.clip(np.digitize(predicted, CALIBRATION_EDGES) - 1, 0, len(CALIBRATION_EDGES) - 2)
+    predicted, bins = _claims(traces, comparison)
     hits = np.random.default_rng(0).random((draws, len(predicted))) < predicted
     worst = np.full(draws, np.nan)
     for b in range(len(CALIBRATION_EDGES) - 1):

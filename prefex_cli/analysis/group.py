@@ -7,13 +7,12 @@ The PR test pairs each subject's mean PR of chosen profiles with that of discard
 p-value is exact for any m: the distribution of the sum of positive ranks over all 2^m
 equally likely signs, counted by dynamic programming over the doubled (integer) ranks, and
 p = P(|T+ - mean| >= |t+ - mean|). That is scipy.stats.wilcoxon's exact p-value without ties
-and its permutation p-value with them, which scipy 1.17 computes by resampling in about 0.7 s
-for twelve subjects, here in well under a millisecond. With m non-zero differences the exact
-two-sided test cannot give a p-value below
-``2 / 2^m`` (every sign the same), which reaches ``ALPHA`` = 0.05 only from m =
-``MIN_INFORMATIVE_N`` = 6: below that the test reports "not informative" and no p-value
-(m = 5 gives at best p = 0.0625 whatever the data). When every difference is zero it reports
-"all differences zero".
+and its permutation p-value with them, which scipy 1.17 computes with its permutation_test
+in up to 0.7 s for twelve subjects, here in well under a millisecond. With m non-zero
+differences the exact two-sided test cannot give a p-value below ``2 / 2^m`` (every sign
+the same), which reaches ``ALPHA`` = 0.05 only from m = ``MIN_INFORMATIVE_N`` = 6: below that
+the test reports "not informative" and no p-value (m = 5 gives at best p = 0.0625 whatever
+the data). When every difference is zero it reports "all differences zero".
 """
 
 from __future__ import annotations
@@ -113,8 +112,9 @@ def signed_rank_test(difference: np.ndarray) -> tuple[float, float]:
     distribution = np.zeros(total + 1)
     distribution[0] = 1.0
     for rank in doubled.tolist():
-        distribution[rank:] = 0.5 * (distribution[rank:] + distribution[:-rank].copy())
-        distribution[:rank] *= 0.5
+        shifted = np.zeros_like(distribution)
+        shifted[rank:] = distribution[:-rank]  # this rank counted in T+
+        distribution = 0.5 * (distribution + shifted)
     distance = np.abs(2 * np.arange(total + 1) - total)  # |2 T+ - total|, in doubled units
     p_value = float(distribution[distance >= abs(2 * positive - total)].sum())
     return min(positive, total - positive) / 2.0, min(p_value, 1.0)

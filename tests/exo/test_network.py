@@ -418,7 +418,6 @@ def test_server_killed_then_restarted(tmp_path: Path) -> None:
         with pytest.raises(LinkLost):
             exo.rearm()
         exo.set_assistance(False)  # what the runner does on LOST: must not raise
-        exo.read_telemetry()  # the dead device's last samples, so only the new one's follow
         restarted = ServerProcess(key_file, port=device.port)
         try:
             wait_for(lambda: exo.link_state() is not LinkState.LOST, 20.0)
@@ -427,12 +426,16 @@ def test_server_killed_then_restarted(tmp_path: Path) -> None:
             assert exo.link_state() is LinkState.OK
             exo.set_assistance(True)
             # the restart shows in the hello (the device clock went back) or, when the new
-            # device's clock has passed the old one's by then, in its first telemetry, which
-            # is reported before it can be read
-            collect_telemetry(exo, lambda got: len(got) > 0)
-            kinds = [event.kind for event in exo.drain_events()]
+            # device's clock has passed the old one's by then, in its first telemetry (which
+            # may come after samples of the dead device still buffered on a busy machine)
+            kinds: list[str] = []
+
+            def restart_reported() -> bool:
+                kinds.extend(event.kind for event in exo.drain_events())
+                return "device_restarted" in kinds or "telemetry_gap" in kinds
+
+            wait_for(restart_reported, 10.0, what=lambda: kinds)
             assert {"lost", "reconnected"} <= set(kinds)
-            assert "device_restarted" in kinds or "telemetry_gap" in kinds
             assert kinds.index("lost") < kinds.index("reconnected")
         finally:
             exo.close()

@@ -222,7 +222,7 @@ def _executor(stack: ExitStack, workers: int | None, tasks: int) -> Executor | N
     if count <= 1 or tasks == 0:
         return None
     methods = multiprocessing.get_all_start_methods()
-    # fork starts a worker in milliseconds (spawn re-imports numpy, scipy and matplotlib)
+    # fork starts a worker in milliseconds (spawn re-imports numpy and matplotlib)
     context = multiprocessing.get_context("fork" if "fork" in methods else None)
     return stack.enter_context(ProcessPoolExecutor(max_workers=count, mp_context=context))
 

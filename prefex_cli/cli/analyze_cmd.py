@@ -17,7 +17,7 @@ import typer
 from ..errors import UsageError
 from .common import as_command, fail
 
-if TYPE_CHECKING:  # the analysis (matplotlib, scipy.stats) loads only when a command uses it
+if TYPE_CHECKING:  # the analysis (matplotlib) loads only when a command uses it
     from ..analysis.pipeline import AnalysisResult
     from ..analysis.xdf_mocap import XdfOptions
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import logsumexp
 
 from .likelihood import answer_sign, signed_log_likelihood
 from .sampling import (
@@ -32,6 +31,7 @@ from .sampling import (
     systematic_resample,
     uniform_sphere,
 )
+from .special import logsumexp
 from .streams import Purpose, RandomStreams
 
 BLOCK_BYTES = 256 * 1024

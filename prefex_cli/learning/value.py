@@ -25,13 +25,14 @@ max over n in 1..REPEATS of KG_n / n, the most regret one comparison can be expe
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import comb, expit
 
 from .decision import normalized_utilities
+from .special import expit
 
 REPEATS = 8
 
@@ -97,7 +98,7 @@ def _regret_after_repeats(
     answers to the pair, s of them A."""
     regret = 1.0
     for s in range(n + 1):
-        joint = weights * (comb(n, s) * p_a**s * (1.0 - p_a) ** (n - s))
+        joint = weights * (math.comb(n, s) * p_a**s * (1.0 - p_a) ** (n - s))
         chosen = int(np.argmax(joint @ score))
         regret -= float(joint @ utility[:, chosen])
     return regret

@@ -7,7 +7,8 @@ while paused it says PAUSED and every countdown stands still. Below: sparklines 
 seconds of torque and hip angle, the gait-phase estimate, the link, what is expected now (the
 phase's prompt, gone when the phase ends), the answer as taken, the learned weights with the
 preferred profile and the profiles most likely to be the best, one-off notices (also gone with
-their phase), and the keys that work now.
+their phase), and the keys that work now (none in the last frame, left on the screen when
+the session ends). The panel's width is fixed (PANEL_WIDTH, or the terminal's if narrower).
 """
 
 from __future__ import annotations
@@ -32,6 +33,10 @@ from ..session.frontend import AnswerShown, LearningShown, NullObserver, PhaseIn
 _BARS = "▁▂▃▄▅▆▇█"
 _HISTORY = 240  # points kept for the sparklines (about 4.8 s at 50 points per second)
 _NOTICES = 3
+#: The panel's width on a wide terminal (the terminal's own width on a narrower one): wide
+#: enough for the learning line with two-digit profile ids, and fixed, so the box does not grow
+#: when the first weights appear and shrink when the lines get shorter.
+PANEL_WIDTH = 108
 _ASSISTED = (Phase.FAMILIARIZATION, Phase.TRIAL_A, Phase.TRIAL_B)
 
 
@@ -83,12 +88,14 @@ class LiveDisplay:
         self._last_draw = 0.0
         self._sample_count = 0
         self._started = False
+        self._ended = False
 
     def __enter__(self) -> LiveDisplay:
         return self  # the panel appears with the first phase, not before the device is open
 
     def __exit__(self, *exc: object) -> None:
         if self._started:
+            self._ended = True  # the last frame stays on the screen: no key works any more
             self._draw(force=True)
             self._live.__exit__(None, None, None)
 
@@ -209,8 +216,13 @@ class LiveDisplay:
         if self.learning is not None:
             parts.append(learning_table(self.learning))
         parts += [Text(note, style="yellow") for note in self.notices]
-        parts.append(Text(keys_line(info, self.paused_at_s is not None), style="dim"))
-        return Panel(Group(*parts), title=f"prefex - subject {self.subject}", expand=False)
+        if not self._ended:
+            parts.append(Text(keys_line(info, self.paused_at_s is not None), style="dim"))
+        return Panel(
+            Group(*parts),
+            title=f"prefex - subject {self.subject}",
+            width=min(self.console.width, PANEL_WIDTH),
+        )
 
     def _signals(self) -> list[RenderableType]:
         torque, angle = np.array(self.torque), np.array(self.angle)

@@ -7,10 +7,11 @@ import io
 
 from rich.console import Console
 
-from prefex_cli.cli.live import LiveDisplay
+from prefex_cli.cli.live import PANEL_WIDTH, LiveDisplay
 from prefex_cli.records.events import Phase
+from prefex_cli.records.features import FEATURE_NAMES
 from prefex_cli.session.comparison import ANSWER_PROMPT
-from prefex_cli.session.frontend import PhaseInfo
+from prefex_cli.session.frontend import LearningShown, PhaseInfo
 
 PAUSE_PROMPT = "Paused: assistance off. Press P to continue, Q to quit."
 
@@ -61,3 +62,36 @@ def test_a_sensor_s_noise_about_zero_reads_plus_zero_not_minus_zero() -> None:
     assert "-0.0" not in shown
     display.torque.append(-0.06)  # -0.1 is a reading, not noise about zero
     assert "-0.1 Nm" in _shown(display)
+
+
+def _box_widths(shown: str) -> set[int]:
+    return {len(line) for line in shown.splitlines() if line}
+
+
+def test_the_panel_keeps_its_width_when_the_weights_appear() -> None:
+    """Fixed at PANEL_WIDTH on a wide terminal (it grew and shrank with its longest line)."""
+    display = LiveDisplay(Console(file=io.StringIO(), width=150, color_system=None), "P1")
+    display.phase_started(_answer(ANSWER_PROMPT))
+    first = _shown(display)
+    weights = dict(zip(FEATURE_NAMES, (0.4, 0.35, 0.47, -0.54, -0.36, -0.28), strict=True))
+    top = [(12, 0.48), (15, 0.09), (16, 0.09)]
+    display.learning_updated(LearningShown(1, weights, top, 12, p_best_preferred=0.48))
+    later = _shown(display)
+    assert "preferred #12 (highest expected reward, its P(best) 48%); most likely best:" in later
+    assert _box_widths(first) == _box_widths(later) == {PANEL_WIDTH}
+
+
+def test_on_a_narrow_terminal_the_panel_is_the_terminal_s_width() -> None:
+    display = LiveDisplay(Console(file=io.StringIO(), width=72, color_system=None), "P1")
+    display.phase_started(_answer(ANSWER_PROMPT))
+    assert _box_widths(_shown(display)) == {72}
+
+
+def test_the_frame_left_on_the_screen_at_the_end_shows_no_keys() -> None:
+    """The keys line says what works now; once the session ended, nothing does."""
+    display = _display()
+    with display:
+        display.phase_started(_answer(ANSWER_PROMPT))
+        assert "Keys: A, B, = (about equal), R repeat, P pause, Q stop" in _shown(display)
+    assert "Keys:" not in _shown(display)
+    assert "Comparison 1 of 2 · Answer" in _shown(display)

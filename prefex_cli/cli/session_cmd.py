@@ -280,6 +280,12 @@ def _print_resume(plan: ResumePlan) -> None:
     )
 
 
+def feature_value(value: float) -> str:
+    """A feature's value with at least the grid's one decimal, so a column of them lines up
+    ("5.0", not "5"); finer values keep their digits."""
+    return f"{value:.1f}" if round(value, 1) == value else f"{value:g}"
+
+
 def _print_outcome(outcome: SessionOutcome, out: Path) -> None:
     table = Table(title=f"Preferred profile #{outcome.preferred.id}", box=None)
     table.add_column("feature")
@@ -288,7 +294,7 @@ def _print_outcome(outcome: SessionOutcome, out: Path) -> None:
     for name in FEATURE_NAMES:
         table.add_row(
             name,
-            f"{outcome.preferred[name]:g} {FEATURE_UNITS[name]}",
+            f"{feature_value(outcome.preferred[name])} {FEATURE_UNITS[name]}",
             f"{outcome.weights[name]:+.2f}",
         )
     console.print(table)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -13,13 +14,19 @@ import pytest
 from typer.testing import CliRunner
 
 from prefex_cli.cli.main import app
+from prefex_cli.cli.session_cmd import feature_value
 from prefex_cli.errors import SessionFileError
 from prefex_cli.log.reader import read_session
+from prefex_cli.records.features import FEATURE_NAMES
 from prefex_cli.records.session import LearningRecord
 from tests.support.link_harness import wait_for
 
 runner = CliRunner()
 PREFEX = [sys.executable, "-m", "prefex_cli"]
+
+
+def test_a_feature_value_has_at_least_the_grid_s_decimal() -> None:
+    assert [feature_value(v) for v in (5.0, 7.3, 17.25, 0.0)] == ["5.0", "7.3", "17.25", "0.0"]
 
 
 def test_fast_session_and_validation(tmp_path: Path, demo_protocol_path: Path) -> None:
@@ -44,6 +51,9 @@ def test_fast_session_and_validation(tmp_path: Path, demo_protocol_path: Path) -
     assert result.exit_code == 0, result.output
     assert result.stdout.splitlines()[-1] == f"Session written to {out}"
     assert "4 comparisons answered" in result.stdout
+    rows = re.findall(r"^ (\w+)\s+(\S+) (?:Nm|%GC)\s+[+-]\d\.\d\d *$", result.stdout, re.M)
+    assert [name for name, _ in rows] == list(FEATURE_NAMES)
+    assert all(re.fullmatch(r"\d+\.\d", value) for _, value in rows), rows  # "5.0", not "5"
     result = runner.invoke(
         app,
         [

@@ -205,19 +205,19 @@ class LiveDisplay:
             parts += [self.header(), bar]
         parts += self._signals()
         if self.prompt_text is not None:
-            parts.append(Text(self.prompt_text, style="bold"))
+            parts.append(wrapped(self.prompt_text, "bold"))
         if self.answer is not None:
             changed = (
                 f" (changed from {self.answer.changed_from})" if self.answer.changed_from else ""
             )
             label = self.answer.label or f"comparison {self.answer.comparison}"
             text = f"Answer for {label}: {self.answer.answer}{changed}"
-            parts.append(Text(text, style="bold green"))
+            parts.append(wrapped(text, "bold green"))
         if self.learning is not None:
             parts.append(learning_table(self.learning))
-        parts += [Text(note, style="yellow") for note in self.notices]
+        parts += [wrapped(note, "yellow") for note in self.notices]
         if not self._ended:
-            parts.append(Text(keys_line(info, self.paused_at_s is not None), style="dim"))
+            parts.append(wrapped(keys_line(info, self.paused_at_s is not None), "dim"))
         return Panel(
             Group(*parts),
             title=f"prefex - subject {self.subject}",
@@ -240,6 +240,13 @@ class LiveDisplay:
                 f"gait phase {self.phase_pct:5.1f} %GC   link: ", (str(self.link), link_style)
             ),
         ]
+
+
+def wrapped(text: str, style: str = "") -> Text:
+    """A line of the panel that wraps at the panel's width. prefex's console soft-wraps (its
+    printed lines are never cut), which inside a panel would crop a long prompt or notice at
+    the border instead: "Stop that host, then press P to reconnect" lost its last words."""
+    return Text(text, style=style, no_wrap=False, overflow="fold")
 
 
 def _signed(value: float) -> str:
@@ -266,15 +273,15 @@ def learning_table(shown: LearningShown) -> Group:
     own = "" if shown.p_best_preferred is None else f", its P(best) {shown.p_best_preferred:.0%}"
     lines: list[RenderableType] = [
         table,
-        Text(
+        wrapped(
             f"preferred #{shown.preferred_id} ({preferred_because(shown.model)}{own}); "
             f"most likely best: {top}"
         ),
     ]
     if shown.misfit is not None:
-        lines.append(Text(f"Warning: {shown.misfit}", style="bold red"))
+        lines.append(wrapped(f"Warning: {shown.misfit}", "bold red"))
     if shown.stop_reason is not None:
-        lines.append(Text(f"Stopping here: {shown.stop_reason}", style="bold"))
+        lines.append(wrapped(f"Stopping here: {shown.stop_reason}", "bold"))
     return Group(*lines)
 
 

@@ -95,3 +95,20 @@ def test_the_frame_left_on_the_screen_at_the_end_shows_no_keys() -> None:
         assert "Keys: A, B, = (about equal), R repeat, P pause, Q stop" in _shown(display)
     assert "Keys:" not in _shown(display)
     assert "Comparison 1 of 2 · Answer" in _shown(display)
+
+
+def test_a_long_prompt_wraps_inside_the_panel_of_prefex_s_soft_wrapping_console() -> None:
+    """prefex's console soft-wraps (cli/common.py); inside the panel a long line must wrap at
+    the border, not lose its end there (the takeover prompt lost 'press P to reconnect')."""
+    prompt = (
+        "Another host (127.0.0.1:51132 'second') took over the exoskeleton: session paused. "
+        "Stop that host, then press P to reconnect, or Q to quit."
+    )
+    for width in (80, 110, 250):
+        console = Console(file=io.StringIO(), width=width, color_system=None, soft_wrap=True)
+        display = LiveDisplay(console, "P1")
+        display.phase_started(_answer(None))
+        display.prompt(prompt)
+        shown = _shown(display)
+        assert prompt in " ".join(shown.replace("│", " ").split()), width
+        assert _box_widths(shown) == {min(width, PANEL_WIDTH)}

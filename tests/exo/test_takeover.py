@@ -63,6 +63,11 @@ class Screen:
     def text(self) -> str:
         return _ANSI.sub("", b"".join(self._chunks).decode("utf-8", errors="replace"))
 
+    @property
+    def flat(self) -> str:
+        """The text without the panel's side borders, every run of white space one space."""
+        return " ".join(self.text.replace("│", " ").split())
+
 
 @pytest.mark.slow
 def test_a_frozen_session_sees_the_takeover_and_resumes_when_told(tmp_path: Path) -> None:
@@ -94,9 +99,11 @@ def test_a_frozen_session_sees_the_takeover_and_resumes_when_told(tmp_path: Path
             second.arm()  # the other host assists the person now
             holder = f"{second.local_address} 'second'"
             session.send_signal(signal.SIGCONT)
-            line = f"Another host ({holder}) took over the exoskeleton: session paused."
-            wait_for(lambda: line in screen.text, 20.0, what=lambda: screen.text[-2000:])
-            assert "Stop that host, then press P to reconnect, or Q to quit." in screen.text
+            line = (
+                f"Another host ({holder}) took over the exoskeleton: session paused. "
+                "Stop that host, then press P to reconnect, or Q to quit."
+            )  # a notice wraps at the panel's width: read the panel's lines as one text
+            wait_for(lambda: line in screen.flat, 20.0, what=lambda: screen.text[-2000:])
             assert any(
                 f"takeover: {holder} replaced the silent host 127.0.0.1:" in entry
                 for entry in server.log_lines

@@ -3,7 +3,8 @@ processes running beside it (as a developer's or a CI machine often is).
 
     python -m bench.busy_suite [--runs 3] [--burners 2] [--quick]
 
-Each run's outcome and wall time is printed; the last line is one JSON object with them.
+Each run's outcome and wall time is printed, with the short summary's FAILED and ERROR lines
+(which tests, and their first error line); the last line is one JSON object with them.
 ``--quick`` runs the suite without the slow tests once. Exit code 1 if any run failed.
 """
 
@@ -25,14 +26,16 @@ def _burn() -> None:
         pass
 
 
-def run_suite(quick: bool) -> tuple[int, float, str]:
-    command = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider"]
+def run_suite(quick: bool) -> tuple[int, float, str, list[str]]:
+    """The suite's exit code, wall seconds, summary line and short-summary FAILED/ERROR lines."""
+    command = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-rfE"]
     if quick:
         command += ["-m", "not slow"]
     started = time.monotonic()
     done = subprocess.run(command, cwd=REPO, capture_output=True, text=True)
     lines = [line for line in done.stdout.splitlines() if line.strip()]
-    return done.returncode, time.monotonic() - started, lines[-1] if lines else ""
+    failures = [line for line in lines if line.startswith(("FAILED ", "ERROR "))]
+    return done.returncode, time.monotonic() - started, lines[-1] if lines else "", failures
 
 
 def main() -> int:
@@ -48,13 +51,22 @@ def main() -> int:
     results = []
     try:
         for number in range(1, runs + 1):
-            code, seconds, summary = run_suite(args.quick)
-            results.append({"run": number, "passed": code == 0, "seconds": round(seconds, 1)})
+            code, seconds, summary, failures = run_suite(args.quick)
+            results.append(
+                {
+                    "run": number,
+                    "passed": code == 0,
+                    "seconds": round(seconds, 1),
+                    "failures": failures,
+                }
+            )
             print(
                 f"run {number}: {'passed' if code == 0 else 'FAILED'} in {seconds:.0f} s  "
                 f"({summary})",
                 flush=True,
             )
+            for line in failures:
+                print(f"  {line}", flush=True)
     finally:
         for burner in burners:
             burner.terminate()

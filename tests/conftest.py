@@ -6,17 +6,16 @@ last digits, and after a few answers another particle set and sometimes another 
 ``prefex`` command and the benches run one thread (prefex_cli/cli/main.py); the tests run as
 they do. Set before numpy loads: pytest imports this file before any test module.
 
-OpenBLAS also chooses its kernels by the CPU (Haswell's on this project's AMD EPYC machines,
-SkylakeX's on an AVX-512 Intel), and other kernels sum in another order too. Where the CPU
-can run them, the tests ask for Haswell's, so that the figures recorded in tests hold on any
-such machine.
+OpenBLAS also chooses its kernels by the CPU (or OPENBLAS_CORETYPE), and other kernels sum in
+another order too. The tests never depend on which: figures computed by different kernels or
+libraries are compared within a stated tolerance, and bits only against this code's own output
+in the same run (CI runs the suite a second time under another kernel family to prove it).
 """
 
 from __future__ import annotations
 
 import compileall
 import os
-import platform
 from pathlib import Path
 
 import pytest
@@ -24,23 +23,6 @@ import pytest
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-
-def _runs_haswell_kernels() -> bool:
-    if platform.system() != "Linux" or platform.machine() != "x86_64":
-        return False
-    flags = next(
-        (
-            line.split()
-            for line in Path("/proc/cpuinfo").read_text().splitlines()
-            if line.startswith("flags")
-        ),
-        [],
-    )
-    return {"avx2", "fma"} <= set(flags)
-
-
-if _runs_haswell_kernels():
-    os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import logsumexp
 
 from .likelihood import answer_sign, signed_log_likelihood
 from .sampling import (
@@ -31,7 +32,6 @@ from .sampling import (
     systematic_resample,
     uniform_sphere,
 )
-from .special import logsumexp
 from .streams import Purpose, RandomStreams
 
 BLOCK_BYTES = 256 * 1024

@@ -33,10 +33,10 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import logsumexp
 
 from .likelihood import answer_sign, signed_log_likelihood
 from .sampling import effective_sample_size, normalized_weights, systematic_resample
-from .special import logsumexp
 from .streams import Purpose, RandomStreams
 
 DIMENSION = 6

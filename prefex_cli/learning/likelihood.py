@@ -28,10 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import expit
 
 from ..answers import Answer
 from ..errors import UsageError
-from .special import expit
 
 #: Answer -> code used in the data arrays: +1 profile i (A) preferred, -1 j (B), 0 equal.
 ANSWER_CODES: dict[Answer, int] = {Answer.A: 1, Answer.B: -1, Answer.EQUAL: 0}

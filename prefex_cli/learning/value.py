@@ -30,9 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import expit
 
 from .decision import normalized_utilities
-from .special import expit
 
 REPEATS = 8
 

@@ -1,8 +1,8 @@
-"""The recursive filters against scipy.signal (the previous implementation), and split invariance.
+"""The recursive filters against scipy.signal.lfilter called on the whole signal, and split
+invariance (the same bits however the signal is cut into calls).
 
-Tolerances: the modal block recursion rounds differently from scipy's direct form; on the
-simulator's signals the measured deviation is <= 3e-14 of the signal's magnitude (velocity 7e-12
-deg/s on 200 deg/s, torque 4e-15 Nm), asserted here at 1e-11 of the magnitude.
+Tolerance against a whole-signal lfilter: 1e-11 of the signal's magnitude (the filters run
+lfilter themselves; the bound leaves room for another scipy build's rounding).
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from prefex_cli.exo.sim.filters import (
     RecursiveFilter,
     butterworth_lowpass,
     first_order_lag,
-    modal_form,
 )
 from prefex_cli.exo.sim.simulated import SensorSpec, SimulatedExo
 from prefex_cli.exo.sim.walker import Walker, WalkerParams
@@ -50,9 +49,8 @@ def test_butterworth_coefficients_match_scipy(cutoff_hz: float) -> None:
     b_ref, a_ref = signal.butter(2, cutoff_hz, fs=RATE_HZ)
     np.testing.assert_allclose(b, b_ref, rtol=1e-12, atol=1e-17)
     np.testing.assert_allclose(a, a_ref, rtol=1e-12, atol=1e-15)
-    direct, pole, gain = modal_form(b, a)
     # DC gain 1 (to the coefficients' own rounding: 4e-12 at 0.5 Hz, 2e-14 at 8 Hz)
-    assert direct + (gain / (1.0 - pole)).real == pytest.approx(1.0, abs=1e-11)
+    assert sum(b) / sum(a) == pytest.approx(1.0, abs=1e-11)
 
 
 def test_phase_filter_matches_lfilter_started_at_rest() -> None:
@@ -125,11 +123,10 @@ def test_any_split_gives_bit_identical_output(sizes: list[int], kind: str, at_re
     assert np.array_equal(np.concatenate(parts), whole)
 
 
-def test_sample_by_sample_across_block_boundaries() -> None:
+def test_sample_by_sample_gives_the_bits_of_one_call() -> None:
     b, a = butterworth_lowpass(20.0, RATE_HZ)
     x = encoder_angles(seconds=5.0)[:, 0]
     single = RecursiveFilter(b, a)
-    assert x.size > 2 * single.block_size
     whole = RecursiveFilter(b, a).step(x)
     assert np.array_equal(np.concatenate([single.step(x[k : k + 1]) for k in range(x.size)]), whole)
 
@@ -148,4 +145,4 @@ def test_invalid_designs_and_inputs() -> None:
     assert str(caught.value) == "recursive filter: input shape (4, 3) does not match (n, 2)"
     with pytest.raises(UsageError) as caught:
         RecursiveFilter([1.0], [1.0, -1.5])
-    assert str(caught.value) == "recursive filter: the pole must lie inside the unit circle"
+    assert str(caught.value) == "recursive filter: the poles must lie inside the unit circle"

@@ -1,7 +1,7 @@
 """Simulated participants: answer A, B or about equal from the two trials they walked.
 
 Each model has a utility u(trial) and answers with the weak-comparison softmax that the learner
-assumes (APReL's, method.md section 3), with rationality ``beta``, ``equal_delta`` >= 0 and a
+assumes (APReL's), with rationality ``beta``, ``equal_delta`` >= 0 and a
 position bias b (utility the second profile of a pair gets for free, >= 0 or not):
 
     z        = beta (u_A - u_B - b)

@@ -1,4 +1,4 @@
-"""Joint power and the power ratio of the paper (method.md section 6).
+"""Joint power and the power ratio of the paper (its section on data analysis).
 
 P(t) = omega(t) * tau(t) in W, omega in rad/s, tau in Nm. With flexion positive for both,
 P > 0 when torque and motion agree (an extension torque while the hip extends), P < 0 when the

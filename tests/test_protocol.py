@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from prefex_cli.cli.main import app
 from prefex_cli.errors import ProtocolError
 from prefex_cli.protocol import TOP_LEVEL_KEYS, ProtocolSpec, load_protocol, protocol_from_text
-from prefex_cli.protocol_ranges import FEATURE_BOUNDS, RANGES, STUDY_DAY_H
+from prefex_cli.protocol_ranges import RANGES
 from prefex_cli.session.script import load_script
 from prefex_cli.sweep.spec import load_sweep
 from prefex_cli.yaml_section import Bound
@@ -321,15 +321,6 @@ def test_values_that_do_not_fit_together_are_refused(
     with pytest.raises(ProtocolError) as caught:
         load_protocol(path)
     assert str(caught.value) == f"{path}: {message}"
-
-
-def test_the_readme_lists_every_range() -> None:
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
-    for key, bound in RANGES.items():
-        assert f"| `{key}` | {bound} |" in readme, key
-    for kind, bound in FEATURE_BOUNDS.items():
-        assert f"| `features.ranges.*_{kind}` | {bound} |" in readme, kind
-    assert f"at most {STUDY_DAY_H:g} h" in readme
 
 
 # -- sections left out ---------------------------------------------------------------------------

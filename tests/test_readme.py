@@ -10,10 +10,6 @@ import sys
 from pathlib import Path
 
 import pytest
-import yaml
-
-from prefex_cli.learning.schedule import FIXED_BETA_SCHEDULE, AcquisitionSchedule
-from prefex_cli.protocol import load_protocol
 
 REPO = Path(__file__).resolve().parents[1]
 README = (REPO / "README.md").read_text(encoding="utf-8")
@@ -76,37 +72,9 @@ def test_readme_commands_run(tmp_path: Path) -> None:
         )
         assert result.returncode == 0, f"{line}\n{result.stdout}\n{result.stderr}"
         ran.append(words[1])
-    assert {
-        "protocol",
-        "batch",
-        "session",
-        "validate",
-        "inspect",
-        "analyze",
-        "exo",
-        "simulate",
-    } <= set(ran)
+    assert {"protocol", "session", "validate", "inspect", "analyze"} <= set(ran)
     assert (tmp_path / "report" / "report.html").exists()
 
 
-def test_the_fit_testing_protocol_change_asks_two_family_pairs_after_the_usual_twelve(
-    tmp_path: Path,
-) -> None:
-    """The README's YAML block, laid over the paper protocol, loads and does what the text says:
-    the first twelve pairs as before, the last two by model information; so does its comment
-    for beta fixed (the default schedule for beta fixed, then the family pairs)."""
-    (block,) = re.findall(r"```yaml\n(.*?)```", README, flags=re.S)
-    change = yaml.safe_load(block)
-    paper = yaml.safe_load((REPO / "protocols" / "ramella2024.yaml").read_text())
-    merged = {**paper, **change, "learning": {**paper.get("learning", {}), **change["learning"]}}
-    path = tmp_path / "fit.yaml"
-    path.write_text(yaml.safe_dump(merged))
-    spec = load_protocol(path)
-    assert spec.comparisons == 14
-    schedule = AcquisitionSchedule.parse(spec.learning.acquisition)
-    steps = [schedule.name_at(k) for k in range(14)]
-    assert steps == ["best_profile_information"] * 12 + ["model_information"] * 2
-    (fixed,) = re.findall(r'# "(expected_alignment_lookahead[^"]*)"', block)
-    fixed_steps = [AcquisitionSchedule.parse(fixed).name_at(k) for k in range(14)]
-    default = AcquisitionSchedule.parse(FIXED_BETA_SCHEDULE)
-    assert fixed_steps == [default.name_at(k) for k in range(12)] + ["model_information"] * 2
+def test_the_readme_is_short() -> None:
+    assert len(README.splitlines()) <= 150

@@ -114,7 +114,7 @@ def analyze_subject(
     mocap: MocapBlock | None = None,
     mocap_source: str = "",
 ) -> SubjectMetrics:
-    """Per-subject metrics (method.md section 6); ``mocap`` (on the session clock) overrides
+    """Per-subject metrics (the paper's data analysis); ``mocap`` (on the session clock) overrides
     the session's own motion-capture stream. Files as read (timeline.py converts their times).
     """
     if session is None and not validations:

@@ -1,4 +1,4 @@
-"""APReL's belief, reproduced setting for setting (aprel.md), for the ``aprel`` mode.
+"""APReL's belief, reproduced setting for setting, for the ``aprel`` mode.
 
 Prior uniform on the unit ball (log p = 0 if |w| <= 1, else -inf; the check is done in
 floating point on the normalized proposal, so, as in APReL, about 1-2 % of unit-norm proposals

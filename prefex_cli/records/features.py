@@ -1,7 +1,7 @@
 """The six features of a torque profile: their names, units and labels, as files spell them.
 
 The names are the keys of every feature mapping in protocol files, session files, summaries and
-tables (method.md, Table I of the paper): extension and flexion peak torque (Nm), peak time
+tables (Table I of the paper): extension and flexion peak torque (Nm), peak time
 and rise time (%GC).
 """
 

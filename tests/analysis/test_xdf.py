@@ -1,5 +1,5 @@
 """XDF recordings in the analysis: written by tests/support/xdf_writer.py (the XDF spec) as a
-lab's LabRecorder would, read back with pyxdf, and the real example files of ../shared."""
+lab's LabRecorder would, read back with pyxdf, and real example XDF files."""
 
 from __future__ import annotations
 

@@ -52,6 +52,19 @@ def align_recording(
     return Alignment(offset, f"{method} + cross-correlation", correlation)
 
 
+def correlation_at(mocap: MocapBlock, session: SessionData, offset_s: float = 0.0) -> float:
+    """The mean correlation of hip flexion with the encoder hip angle at ``offset_s``, no lag
+    searched (NaN when the overlap is too short to correlate)."""
+    return _fine(mocap, on_session_clock(session).telemetry, offset_s, 0.0)[1]
+
+
+def best_offset(mocap: MocapBlock, session: SessionData, offset_s: float = 0.0) -> Alignment:
+    """The fine step alone around ``offset_s`` (lags within half a median stride)."""
+    telemetry = on_session_clock(session).telemetry
+    offset, correlation = _fine(mocap, telemetry, offset_s, 0.5 * _median_stride_s(telemetry))
+    return Alignment(offset, "cross-correlation", correlation)
+
+
 def shifted(mocap: MocapBlock, offset_s: float) -> MocapBlock:
     return replace(mocap, time_s=mocap.time_s + offset_s)
 

@@ -1,9 +1,13 @@
 """Whether an external motion-capture recording belongs to a session: the refusal rules.
 
-One place for every recording joined to a session from outside its file (an MVNX export today,
-an XDF recording tomorrow): :func:`fit_recording` aligns it (alignment.py) and either accepts it
+One place for every recording joined to a session from outside its file (an MVNX export, an
+XDF recording): :func:`fit_recording` aligns it (alignment.py) and either accepts it
 (:class:`Fitted`, the frames on the session clock) or refuses it (:class:`Refused`, one line
-saying why). A refused recording is not used for anything; the subject keeps the session
+saying why). An XDF recording aligned by prefex's markers is already on the session clock:
+:func:`check_placed` applies the same rules to it (the correlation at the markers' alignment,
+no lag searched), so a motion-capture stream whose time stamps are off (a capture computer that
+stamps its frames late, a stream that is not motion capture at all) is refused, not "aligned
+by markers". A refused recording is not used for anything; the subject keeps the session
 file's own motion capture if it has one, else none (no synergies, stance/swing from the
 exoskeleton), and the report says which (:func:`instead_of`).
 
@@ -22,6 +26,12 @@ The rules, in order:
    A recording of the same walk correlates at 0.9 or more; a walk of another session or
    another person drifts out of phase over the overlap and correlates near 0. No overlap long
    enough to correlate (NaN) is refused too.
+4. Heel strikes: within the overlap, on each leg, the recording's heel strikes (foot-contact
+   rising edges) and the exoskeleton's must pair up within ``STRIKE_TOLERANCE_S`` (150 ms,
+   gait.match_strikes): at least ``MIN_MATCHED`` (half) of the exoskeleton's strikes matched,
+   and at least half of the recording's. A recording shifted in time (a dropout bridged by one
+   time-stamp line, stamps late) matches few of them; a stream that is not gait (an EEG
+   channel read as foot contact "strikes" thousands of times) matches few of its own.
 """
 
 from __future__ import annotations
@@ -32,13 +42,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..records.session import SessionData
-from ..records.telemetry import MocapBlock
-from .alignment import MIN_OVERLAP_S, Alignment, align_recording, overlap_s, shifted
-from .gait import contact_edges
+from ..records.telemetry import MocapBlock, TelemetryBlock
+from .alignment import (
+    MIN_OVERLAP_S,
+    Alignment,
+    align_recording,
+    best_offset,
+    correlation_at,
+    overlap_s,
+    shifted,
+)
+from .gait import contact_edges, match_strikes, strikes_from_flags
 from .timeline import on_session_clock
 
 MIN_STRIKES = 2
 MIN_CORRELATION = 0.5
+MIN_MATCHED = 0.5
+STRIKE_TOLERANCE_S = 0.15
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,10 +83,12 @@ class Refused:
 
 
 def fit_recording(
-    mocap: MocapBlock, start_unix_ms: float | None, session: SessionData
+    mocap: MocapBlock, start_unix_ms: float | None, session: SessionData, contacts: bool = True
 ) -> Fitted | Refused:
-    """Apply the rules (module docstring) to ``mocap`` (times from the recording's start)."""
-    events = _gait_events(mocap)
+    """Apply the rules (module docstring) to ``mocap`` (times from the recording's start).
+    ``contacts=False``: a recording with no foot-contact channel at all (an XDF stream of
+    joint angles only), to which rules 1 and 4 cannot apply; it has no cycles of its own."""
+    events = _gait_events(mocap) if contacts else None
     if events is not None:
         return Refused(events)
     on_clock = on_session_clock(session)
@@ -95,7 +117,73 @@ def fit_recording(
             f"best (aligned by {alignment.method}; at least {MIN_CORRELATION:g} needed): "
             "not a recording of this walk"
         )
-    return Fitted(shifted(mocap, alignment.offset_s), alignment)
+    placed = shifted(mocap, alignment.offset_s)
+    strikes = _strikes_disagree(placed, telemetry, alignment.method) if contacts else None
+    return strikes if strikes is not None else Fitted(placed, alignment)
+
+
+def check_placed(
+    mocap: MocapBlock, session: SessionData, method: str, contacts: bool = True
+) -> Refused | None:
+    """The rules for a recording already on the session clock (aligned by ``method``, e.g.
+    prefex's markers): gait events, overlap, the correlation where it is (no lag searched) and
+    the heel strikes (``contacts`` as for :func:`fit_recording`). None when it passes."""
+    events = _gait_events(mocap) if contacts else None
+    if events is not None:
+        return Refused(events)
+    telemetry = on_session_clock(session).telemetry
+    if not len(telemetry):
+        return Refused("the session has no telemetry to align the recording to")
+    overlap = overlap_s(mocap, telemetry, 0.0)
+    if overlap < MIN_OVERLAP_S:
+        return Refused(
+            f"it overlaps the session by {max(overlap, 0.0):.1f} s once aligned by {method} "
+            f"(at least {MIN_OVERLAP_S:g} s needed)"
+        )
+    correlation = correlation_at(mocap, session)
+    if not math.isfinite(correlation) or correlation < MIN_CORRELATION:
+        shown = "nan" if not math.isfinite(correlation) else f"{correlation:.2f}"
+        return Refused(
+            f"aligned by {method}, its hip flexion correlates with the exoskeleton's hip angle "
+            f"at r = {shown} (at least {MIN_CORRELATION:g} needed){_moved(mocap, session)}"
+        )
+    return _strikes_disagree(mocap, telemetry, method) if contacts else None
+
+
+def _moved(mocap: MocapBlock, session: SessionData) -> str:
+    """Where the recording would fit, when a shift within half a stride makes it fit."""
+    best = best_offset(mocap, session)
+    if not math.isfinite(best.correlation) or best.correlation < MIN_CORRELATION:
+        return ": not a recording of this walk"
+    return (
+        f"; moved by {best.offset_s:+.2f} s it would correlate at "
+        f"r = {best.correlation:.2f}: its time stamps are off by that much"
+    )
+
+
+def _strikes_disagree(mocap: MocapBlock, telemetry: TelemetryBlock, method: str) -> Refused | None:
+    """Rule 4 for ``mocap`` on the session clock: None when the heel strikes pair up."""
+    start = max(float(mocap.time_s[0]), float(telemetry.time_s[0]))
+    stop = min(float(mocap.time_s[-1]), float(telemetry.time_s[-1]))
+    counts = []
+    for leg in (0, 1):
+        exo = strikes_from_flags(telemetry.time_s, telemetry.heel_strike[:, leg])
+        own, _ = contact_edges(mocap.time_s, mocap.foot_contact[:, leg])
+        exo = exo[(exo >= start) & (exo <= stop)]
+        own = own[(own >= start) & (own <= stop)]
+        agreement = match_strikes(exo, own, leg, STRIKE_TOLERANCE_S)
+        counts.append((agreement.matched, exo.size, own.size))
+    if all(
+        matched >= MIN_MATCHED * exo and matched >= MIN_MATCHED * own
+        for matched, exo, own in counts
+    ):
+        return None
+    (m0, e0, o0), (m1, e1, o1) = counts
+    return Refused(
+        f"aligned by {method}, its heel strikes match the exoskeleton's within "
+        f"{STRIKE_TOLERANCE_S * 1e3:.0f} ms for {m0} of {e0} right and {m1} of {e1} left "
+        f"strikes, out of its own {o0} right and {o1} left (at least half of each needed)"
+    )
 
 
 def instead_of(session: SessionData) -> str:

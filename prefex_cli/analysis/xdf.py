@@ -3,9 +3,15 @@
 ``pyxdf.load_xdf`` reads every chunk, synchronizes each stream's clock onto the recording
 computer's from its ClockOffset chunks (handling clock resets: a stream whose clock jumped is
 synchronized segment by segment), and dejitters regular streams (a linear fit of the time
-stamps per segment). What it says while reading (damaged chunks skipped, ...) and what the
-file holds that the analysis should know (a stream without samples, a clock reset) become
-one-line ``notes``.
+stamps per segment). A segment ends where two consecutive stamps are further apart than
+``max(JITTER_BREAK_S, JITTER_BREAK_SAMPLES sample intervals)``. pyxdf's defaults (1 s, 500
+samples: 5 s at 100 Hz) fit one line across any shorter dropout, and since the line counts
+samples, not time, the stamps around a dropout move by up to its length (a 2 s dropout of a
+100 Hz motion capture moved stamps by up to 1.1 s). For gait data the break is 50 ms (5 frames
+at 100 Hz, a tenth of a step), so a dropout starts a new segment and moves nothing; each
+dropout is noted. What pyxdf says while reading (damaged chunks skipped, ...) and what the
+file holds that the analysis should know (a stream without samples, a clock reset, dropouts)
+become one-line ``notes``.
 
 Stream metadata comes from the stream header: ``name``, ``type``, ``source_id``,
 ``channel_format``, ``nominal_srate`` and ``desc/channels/channel`` (``label``, ``unit``); the
@@ -15,7 +21,9 @@ in ``desc``.
 
 from __future__ import annotations
 
+import itertools
 import logging
+import struct
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -23,6 +31,7 @@ from datetime import datetime
 from pathlib import Path
 from types import ModuleType
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +40,9 @@ from ..errors import SessionFileError, UsageError
 
 INSTALL_HINT = "pip install 'prefex[lsl]'"
 _QUIET_MESSAGES = ("Segments and clock-segments differ",)  # clock resets get their own note
+#: pyxdf's jitter break thresholds (module docstring): a gap longer than this ends a segment.
+JITTER_BREAK_S = 0.05
+JITTER_BREAK_SAMPLES = 5
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,6 +61,7 @@ class XdfStream:
     time_stamps: NDArray[np.float64]  # (n,) on the recording computer's clock, s
     values: Any
     clock_segments: int  # more than 1: the stream's clock was reset during the recording
+    gaps_s: tuple[float, ...] = ()  # the dropouts between its dejittered segments, s
 
     def __len__(self) -> int:
         return int(self.time_stamps.shape[0])
@@ -91,10 +104,14 @@ def read_xdf(path: Path | str) -> XdfRecording:
     pyxdf = require_pyxdf()
     with _captured_log() as messages:
         try:
-            raw, header = pyxdf.load_xdf(name)
+            raw, header = pyxdf.load_xdf(
+                name,
+                jitter_break_threshold_seconds=JITTER_BREAK_S,
+                jitter_break_threshold_samples=JITTER_BREAK_SAMPLES,
+            )
+            streams = tuple(_stream(entry) for entry in raw)
         except Exception as exc:  # pyxdf raises what its parsers raise
-            raise SessionFileError(name, f"not a readable XDF file ({exc})") from None
-    streams = tuple(_stream(entry) for entry in raw)
+            raise SessionFileError(name, damaged(exc)) from None
     notes = [f"{name}: pyxdf: {text}" for text in dict.fromkeys(messages)]
     for stream in streams:
         if not len(stream):
@@ -104,7 +121,27 @@ def read_xdf(path: Path | str) -> XdfRecording:
                 f"{name}: stream {stream.describe()}: its clock was reset during the recording "
                 f"({stream.clock_segments} clock segments, each synchronized on its own)"
             )
+        if stream.gaps_s:
+            notes.append(
+                f"{name}: stream {stream.describe()}: {_count(len(stream.gaps_s), 'dropout')} "
+                f"(the longest {max(stream.gaps_s):.2f} s); its time stamps are fitted part by "
+                "part, none across a dropout"
+            )
     return XdfRecording(name, streams, _header_start_s(header), tuple(notes))
+
+
+def damaged(exc: BaseException) -> str:
+    """What is wrong with an XDF file pyxdf could not read, in the user's words (not Python's
+    own text, e.g. 'read length must be non-negative or -1')."""
+    if isinstance(exc, ElementTree.ParseError):
+        line, column = getattr(exc, "position", (0, 0))
+        return (
+            "damaged: a stream header or the file header is not well-formed XML "
+            f"(line {line}, column {column} of that header)"
+        )
+    if isinstance(exc, (ValueError, EOFError, OverflowError, MemoryError, struct.error)):
+        return "damaged: a chunk's length does not fit the file (cut short or overwritten)"
+    return f"damaged: its chunks cannot be read as XDF ({type(exc).__name__})"
 
 
 def _stream(entry: dict[str, Any]) -> XdfStream:
@@ -132,7 +169,24 @@ def _stream(entry: dict[str, Any]) -> XdfStream:
         time_stamps=stamps,
         values=values,
         clock_segments=len(info.get("clock_segments") or ()) or 1,
+        gaps_s=_gaps_s(stamps, info.get("segments") or (), info.get("clock_segments") or ()),
     )
+
+
+def _gaps_s(stamps: NDArray[np.float64], segments: Any, resets: Any) -> tuple[float, ...]:
+    """The time from each segment's last stamp to the next one's first (pyxdf's segments),
+    leaving out the breaks at a clock reset (they have their own note)."""
+    bounds = sorted((int(a), int(b)) for a, b in segments)
+    reset_starts = {int(a) for a, _ in resets}
+    return tuple(
+        float(stamps[start] - stamps[stop])
+        for (_, stop), (start, _) in itertools.pairwise(bounds)
+        if 0 <= stop < start < len(stamps) and start not in reset_starts
+    )
+
+
+def _count(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
 
 def _first(value: Any) -> Any:

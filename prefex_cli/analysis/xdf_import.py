@@ -16,6 +16,12 @@ Without prefex's markers the MVNX rules apply (alignment.py): a coarse offset fr
 header's start time (the recording computer's wall clock, whole seconds, taken as the time of
 the file's earliest sample), or the first heel strikes, then the cross-correlation of hip
 flexion with the exoskeleton's encoder angle.
+
+Either way the refusal rules of recording_fit.py decide whether the recording may be joined
+(overlap, gait events, correlation, heel strikes against the exoskeleton's): with markers, at
+the markers' alignment (``check_placed``); without, as for MVNX (``fit_recording``). A refused
+recording raises SessionFileError, one line: "not joined to subject S1's session: <why>; the
+report uses <what instead>".
 """
 
 from __future__ import annotations
@@ -33,7 +39,8 @@ from ..lsl.layout import MARKER_STREAM, MARKER_TYPE, Marker, is_prefex_stream, p
 from ..records.events import EventKind
 from ..records.session import SessionData
 from ..records.telemetry import MocapBlock
-from .alignment import align_recording, shifted
+from .alignment import shifted
+from .recording_fit import Refused, check_placed, fit_recording, instead_of
 from .trials import origin_ns
 from .xdf import XdfRecording, read_xdf
 from .xdf_mocap import XdfOptions, find_mocap
@@ -64,7 +71,8 @@ def align_xdf(recording: XdfRecording, session: SessionData, options: XdfOptions
     channels = find_mocap(recording, options)
     mocap = channels.block()
     warnings: list[str] = []
-    if not any(channels.contacts):
+    contacts = any(channels.contacts)
+    if not contacts:
         warnings.append(
             f"{recording.path}: {channels.describe()} has no foot contacts; "
             "no motion-capture cycles"
@@ -78,18 +86,31 @@ def align_xdf(recording: XdfRecording, session: SessionData, options: XdfOptions
                 f"{recording.path}: prefex markers disagree by up to "
                 f"{fit.residual_s * 1e3:.1f} ms after clock synchronization"
             )
+        placed = replace(mocap, time_s=fit.session_s(mocap.time_s))
+        refused = check_placed(placed, session, f"{fit.matched} prefex markers", contacts)
+        if refused is not None:
+            raise _refusal(recording.path, session, refused)
         source = f"XDF {name}, {channels.describe()}, aligned by {fit.describe()}"
-        return XdfImport(
-            replace(mocap, time_s=fit.session_s(mocap.time_s)), source, tuple(warnings)
-        )
+        return XdfImport(placed, source, tuple(warnings))
     first_s = float(mocap.time_s[0]) if len(mocap) else 0.0
     relative = shifted(mocap, -first_s)
-    alignment = align_recording(relative, _start_unix_ms(recording, first_s), session)
+    fitted = fit_recording(relative, _start_unix_ms(recording, first_s), session, contacts)
+    if isinstance(fitted, Refused):
+        raise _refusal(recording.path, session, fitted)
+    alignment = fitted.alignment
     source = (
         f"XDF {name}, {channels.describe()}, no prefex markers: aligned by {alignment.method} "
         f"(offset {alignment.offset_s - first_s:.3f} s, r = {alignment.correlation:.2f})"
     )
-    return XdfImport(shifted(relative, alignment.offset_s), source, tuple(warnings))
+    return XdfImport(fitted.mocap, source, tuple(warnings))
+
+
+def _refusal(path: str, session: SessionData, refused: Refused) -> SessionFileError:
+    return SessionFileError(
+        path,
+        f"not joined to subject {session.subject}'s session: {refused.reason}; "
+        f"the report uses {instead_of(session)}",
+    )
 
 
 @dataclass(frozen=True)

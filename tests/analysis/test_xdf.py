@@ -4,6 +4,7 @@ lab's LabRecorder would, read back with pyxdf, and the real example files of ../
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -13,6 +14,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
+from prefex_cli.analysis.gait import contact_edges, match_strikes, strikes_from_flags
+from prefex_cli.analysis.recording_fit import check_placed
+from prefex_cli.analysis.timeline import on_session_clock
 from prefex_cli.analysis.xdf import read_xdf
 from prefex_cli.analysis.xdf_import import import_xdf
 from prefex_cli.analysis.xdf_mocap import XdfOptions
@@ -333,3 +337,184 @@ def test_bad_xdf_options(tmp_path: Path, options: list[str], message: str) -> No
     result = runner.invoke(app, ["analyze", str(tmp_path), "--out", str(tmp_path / "o"), *options])
     assert result.exit_code != 0
     assert result.stderr.strip() == message
+
+
+def _refused_line(path: Path, session, reason: str) -> str:
+    return (
+        f"{path}: not joined to subject {session.subject}'s session: {reason}; the report uses "
+        "the motion capture recorded in the session file"
+    )
+
+
+@pytest.mark.parametrize("markers", [False, True])
+def test_an_eeg_stream_named_as_legs_is_refused(
+    tmp_path: Path, subject_data, markers: bool
+) -> None:
+    """EEG noise read as hip, knee and contact channels: thousands of "strikes", no gait."""
+    session = subject_data.session
+    mocap = session_mocap(session)
+    noise = np.random.default_rng(7).normal(0.0, 1.0, (len(mocap), 8))
+    eeg = mocap_stream(mocap, LAB, PLAIN, name="BioSemi", kind="EEG")
+    # unitless channels, which --xdf-channels may name as angles in degrees
+    eeg.labels, eeg.values, eeg.units = [f"A{i + 1}" for i in range(8)], noise, [""] * 8
+    streams = [eeg, *([marker_stream(session, LAB)] if markers else [])]
+    path = write_xdf(tmp_path / "eeg.xdf", streams)
+    options = XdfOptions.parse(
+        "BioSemi",
+        "right_hip=0,left_hip=1,right_knee=2,left_knee=3,right_contact=4,left_contact=5",
+    )
+    with pytest.raises(SessionFileError) as refused:
+        import_xdf(path, session, options)
+    text = str(refused.value)
+    assert text.startswith(f"{path}: not joined to subject S1's session: ")
+    how = f"{len(session.events)} prefex markers" if markers else "first heel strike"
+    assert re.search(
+        rf"correlates with the exoskeleton's hip angle at r = -?0\.\d\d .*{how}|"
+        rf"aligned by {how}, its hip flexion correlates with the exoskeleton's hip angle at "
+        r"r = -?0\.\d\d \(at least 0\.5 needed\): not a recording of this walk",
+        text,
+    ), text
+    assert text.endswith("the report uses the motion capture recorded in the session file")
+
+
+def test_a_capture_stamped_late_is_not_aligned_by_the_markers(tmp_path: Path, subject_data) -> None:
+    """The capture computer stamps every frame 300 ms late: the markers place it 300 ms late,
+    its heel strikes miss the exoskeleton's, and the refusal says by how much it is off."""
+    session = subject_data.session
+    mocap = session_mocap(session)
+    late = replace(mocap, time_s=mocap.time_s + 0.3)
+    streams = [marker_stream(session, LAB), mocap_stream(late, LAB)]
+    path = write_xdf(tmp_path / "late.xdf", streams)
+    with pytest.raises(SessionFileError) as refused:
+        import_xdf(path, session, XdfOptions())
+    match = re.fullmatch(
+        rf"{re.escape(str(path))}: not joined to subject S1's session: aligned by "
+        rf"{len(session.events)} prefex markers, its hip flexion correlates with the "
+        r"exoskeleton's hip angle at r = (-?\d\.\d\d) \(at least 0\.5 needed\); moved by "
+        r"-0\.30 s it would correlate at r = (\d\.\d\d): its time stamps are off by that much; "
+        "the report uses the motion capture recorded in the session file",
+        str(refused.value),
+    )
+    assert match is not None, str(refused.value)
+    assert float(match[1]) < 0.5 < 0.9 < float(match[2])
+
+
+def _without(mocap, start_s: float, stop_s: float):
+    keep = (mocap.time_s < start_s) | (mocap.time_s >= stop_s)
+    return type(mocap)(
+        mocap.time_s[keep],
+        mocap.hip_flexion_deg[keep],
+        mocap.knee_flexion_deg[keep],
+        mocap.foot_contact[keep],
+    )
+
+
+@pytest.mark.parametrize("markers", [True, False])
+def test_a_dropout_in_the_capture_moves_no_time_stamp(
+    tmp_path: Path, subject_data, markers: bool
+) -> None:
+    """A 2 s dropout of the 100 Hz capture: pyxdf's default break (500 samples, 5 s) fitted one
+    line across it and moved the stamps by up to a second; each part is fitted on its own, the
+    dropout is noted, and every heel strike matches the exoskeleton's."""
+    session = subject_data.session
+    gapped = _without(session_mocap(session), 40.0, 42.0)
+    stream = mocap_stream(gapped, LAB)
+    streams = [marker_stream(session, LAB), stream] if markers else [stream]
+    path = write_xdf(tmp_path / "gap.xdf", streams)
+    imported = import_xdf(path, session, XdfOptions())
+    assert np.max(np.abs(imported.mocap.time_s - gapped.time_s)) < (1e-6 if markers else 0.011)
+    dropout = [w for w in imported.warnings if "dropout" in w]
+    assert len(dropout) == 1
+    assert re.fullmatch(
+        rf"{re.escape(str(path))}: stream 'Xsens MVN joint angles' \(MoCap, 16 ch\): 1 dropout "
+        r"\(the longest 2\.0\d s\); its time stamps are fitted part by part, none across a "
+        "dropout",
+        dropout[0],
+    ), dropout[0]
+    telemetry = on_session_clock(session).telemetry
+    for leg in (0, 1):
+        exo = strikes_from_flags(telemetry.time_s, telemetry.heel_strike[:, leg])
+        own, _ = contact_edges(imported.mocap.time_s, imported.mocap.foot_contact[:, leg])
+        truth, _ = contact_edges(gapped.time_s, gapped.foot_contact[:, leg])
+        agreement = match_strikes(exo, own, leg)
+        assert agreement.matched == match_strikes(exo, truth, leg).matched > 60
+        assert agreement.mean_abs_dt_ms == pytest.approx(
+            match_strikes(exo, truth, leg).mean_abs_dt_ms, abs=11.0 if not markers else 1e-3
+        )
+
+
+def test_the_heel_strike_rule_refuses_a_recording_a_bridged_dropout_moved(
+    tmp_path: Path, subject_data
+) -> None:
+    """With one line fitted across a 2 s dropout (pyxdf's defaults), the markers alone would
+    have joined a capture whose later strikes are up to a second off: the heel-strike rule
+    refuses it."""
+    session = subject_data.session
+    gapped = _without(session_mocap(session), 40.0, 42.0)
+    bridged = np.linspace(gapped.time_s[0], gapped.time_s[-1], len(gapped))
+    moved = replace(gapped, time_s=bridged)
+    refused = check_placed(moved, session, "39 prefex markers")
+    assert refused is not None
+    assert re.fullmatch(
+        r"aligned by 39 prefex markers, its (hip flexion correlates .*|heel strikes match the "
+        r"exoskeleton's within 150 ms for \d+ of \d+ right and \d+ of \d+ left strikes, out of "
+        r"its own \d+ right and \d+ left \(at least half of each needed\))",
+        refused.reason,
+    ), refused.reason
+    assert check_placed(gapped, session, "39 prefex markers") is None
+
+
+MAGIC = b"XDF:"
+#: A stream header chunk whose length (1) is shorter than its tag and stream id: pyxdf asks
+#: Python to read -5 bytes ("read length must be non-negative or -1").
+SHORT_CHUNK = MAGIC + b"\x01\x03\x02\x00\x01\x00\x00\x00<info/>"
+
+
+@pytest.mark.parametrize(
+    ("content", "problem"),
+    [
+        (SHORT_CHUNK, "damaged: a chunk's length does not fit the file (cut short or overwritten)"),
+        (
+            MAGIC + b"\x01\x0c\x01\x00<info><ver",
+            "damaged: a stream header or the file header is not well-formed XML (line 1, "
+            "column 6 of that header)",
+        ),
+        (
+            MAGIC + b"\x08" + (1 << 62).to_bytes(8, "little") + b"\x01\x00abc",
+            "damaged: a chunk's length does not fit the file (cut short or overwritten)",
+        ),
+    ],
+)
+def test_a_malformed_xdf_is_refused_in_the_users_words(
+    tmp_path: Path, content: bytes, problem: str
+) -> None:
+    path = tmp_path / "bad.xdf"
+    path.write_bytes(content)
+    with pytest.raises(SessionFileError) as refused:
+        read_xdf(path)
+    assert str(refused.value) == f"{path}: {problem}"
+
+
+def test_analyze_names_a_malformed_xdf_in_one_line(written, tmp_path: Path) -> None:
+    path = tmp_path / "cut.xdf"
+    path.write_bytes(SHORT_CHUNK)
+    result = runner.invoke(
+        app,
+        [
+            "analyze",
+            str(written.sessions[0]),
+            "--out",
+            str(tmp_path / "r"),
+            "--xdf",
+            f"S1={path}",
+            "--workers",
+            "1",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    skipped = [line for line in result.stderr.splitlines() if line.startswith("Skipped:")]
+    assert skipped == [
+        f"Skipped: {path}: damaged: a chunk's length does not fit the file (cut short or "
+        "overwritten)"
+    ]
+    assert "read length" not in result.output

@@ -7,6 +7,12 @@ its metadata message. Files are then grouped per subject: the segments of one se
 session id (files of an older prefex without one are chained by their ``resumed_from`` links),
 and validation files. Several distinct sessions of one subject: the latest is analyzed, the
 others are listed as warnings (and a validation of one of those is left out, subject_files.py).
+
+A segment of a resumed session given as a file (``prefex analyze k1-2.mcap``) brings the other
+segments of its chain from beside it (:func:`chain_segments`, log/chain.find_segments), with
+one line saying so; when an earlier segment is not there, one line says which is missing and
+that the result is partial. Files found in a given folder are not searched again: the folder
+holds whatever is beside them.
 """
 
 from __future__ import annotations
@@ -15,7 +21,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..log.chain import SegmentIdentity
+from ..errors import SessionFileError
+from ..log.chain import SegmentIdentity, find_segments
 from ..log.channels import METADATA_RECORD
 from ..log.reader import read_metadata
 from ..log.scan import summary_metadata
@@ -143,3 +150,55 @@ def _linked(chains: list[list[FileInfo]], info: FileInfo) -> list[FileInfo] | No
         if link is None or Path(link).name == Path(last.path).name:
             return chain
     return None
+
+
+def chain_segments(infos: list[FileInfo], explicit: set[str]) -> tuple[list[FileInfo], list[str]]:
+    """(the segments of the chains of the session files in ``explicit`` that were not given,
+    one line per chain completed or left partial): module docstring."""
+    given = {_resolved(i.path) for i in infos}
+    added: list[FileInfo] = []
+    lines: list[str] = []
+    searched: set[str] = set()
+    for info in infos:
+        if (
+            info.kind is not SessionKind.SESSION
+            or _resolved(info.path) not in explicit
+            or (info.session_id and info.session_id in searched)
+        ):
+            continue
+        searched.add(info.session_id)
+        try:
+            chain = find_segments(info.path)
+        except SessionFileError as exc:
+            lines.append(_partial(info, exc))
+            continue
+        missing = [s for s in chain if _resolved(s.path) not in given]
+        if not missing:
+            continue
+        for segment in missing:
+            added.append(identify(segment.path))
+            given.add(_resolved(segment.path))
+        names = ", ".join(Path(s.path).name for s in missing)
+        lines.append(
+            f"{info.path}: segment {info.segment_index + 1} of {len(chain)} of subject "
+            f"{info.subject}'s session; analyzed with the other "
+            f"{'segment' if len(missing) == 1 else 'segments'} beside it ({names})"
+        )
+    return added, lines
+
+
+def _partial(info: FileInfo, exc: SessionFileError) -> str:
+    """The line for a segment whose earlier segments cannot be found."""
+    link = info.resumed_from or "its earlier segment"
+    return (
+        f"{info.path}: segment {info.segment_index + 1} of subject {info.subject}'s session; "
+        f"its earlier segments are missing ({Path(link).name} is not beside it): the result is "
+        f"partial, this file's comparisons only"
+        if "which is missing" in str(exc)
+        else f"{info.path}: the result is partial, this file's comparisons only "
+        f"({str(exc).removeprefix(f'{exc.path}: ')})"
+    )
+
+
+def _resolved(path: str) -> str:
+    return str(Path(path).resolve())

@@ -32,7 +32,14 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from .group import group_metrics
-from .inputs import FileInfo, SubjectFiles, collect_files, group_files, identify
+from .inputs import (
+    FileInfo,
+    SubjectFiles,
+    chain_segments,
+    collect_files,
+    group_files,
+    identify,
+)
 from .render.plan import (
     DrawnAhead,
     FigureJob,
@@ -86,6 +93,7 @@ def analyze_paths(
     """Analyze session and validation files (or folders of them) into ``out_dir``; ``mvnx``
     and ``xdf`` map a subject to its motion-capture recording (MVNX export, XDF recording)."""
     tracker = _Tracker(progress)
+    paths = list(paths)
     files, missing = collect_files(paths)
     problems: list[Problem] = list(missing)
     tracker.total = len(files) + 1
@@ -96,8 +104,12 @@ def analyze_paths(
         except Exception as exc:  # any unreadable file is one line, never a traceback
             problems.append(file_problem(path, exc))
         tracker.step(f"identified {Path(path).name}")
+    explicit = {str(Path(p).resolve()) for p in paths if Path(p).is_file()}
+    beside, chained = chain_segments(infos, explicit)
+    infos += beside
     problems.sort(key=lambda problem: problem[0])  # by file name, whatever found them
     groups, warnings = group_files(infos)
+    warnings = [*chained, *warnings]
     recordings = (mvnx or {}, xdf or {}, xdf_options)
     warnings += [
         f"--{option} {subject}={path}: no session of subject {subject} among the inputs"

@@ -274,3 +274,46 @@ def test_of_two_sessions_of_a_subject_the_latest_is_analyzed(tmp_path: Path) -> 
         f"subject S1: {old.session.path} is an earlier session; analyzed the latest, {newer.path}",
         f"{old.validation.path}: validates {old.session.path}, an earlier session; not used",
     )
+
+
+def _two_segments(tmp_path: Path) -> tuple[Path, Path, Path]:
+    data = build(SUBJECTS[0])
+    whole = data.session
+    cut_ns = whole.metadata.origin_ns + round(2 * 24.0 * 1e9)  # after comparison 2
+    folder = tmp_path / "segments"
+    folder.mkdir()
+    first, second = _split(whole, cut_ns, str(folder / "k1.mcap"), str(folder / "k1-2.mcap"))
+    write_session_file(first, first.path)
+    write_session_file(second, second.path)
+    return folder / "k1.mcap", folder / "k1-2.mcap", write_session_file(whole, tmp_path / "w.mcap")
+
+
+def test_one_segment_brings_the_others_from_beside_it(tmp_path: Path) -> None:
+    first, second, whole = _two_segments(tmp_path)
+    reference = read_summary(analyze_paths([whole], tmp_path / "ref", workers=1))["subjects"]
+    for given in (second, first):
+        result = analyze_paths([given], tmp_path / given.stem, workers=1)
+        other = first if given == second else second
+        index = 2 if given == second else 1
+        assert result.warnings == (
+            f"{given}: segment {index} of 2 of subject S1's session; analyzed with the other "
+            f"segment beside it ({other.name})",
+        )
+        assert sorted(result.analyzed) == sorted([str(first), str(second)])
+        summary = read_summary(result)["subjects"]["S1"]
+        assert [c["pair"] for c in summary["comparisons"]] == [
+            c["pair"] for c in reference["S1"]["comparisons"]
+        ]
+    # given both (or their folder): nothing to say
+    assert analyze_paths([first, second], tmp_path / "both", workers=1).warnings == ()
+
+
+def test_a_segment_without_its_earlier_ones_says_the_result_is_partial(tmp_path: Path) -> None:
+    first, second, _ = _two_segments(tmp_path)
+    first.unlink()
+    result = analyze_paths([second], tmp_path / "out", workers=1)
+    assert result.warnings == (
+        f"{second}: segment 2 of subject S1's session; its earlier segments are missing "
+        "(k1.mcap is not beside it): the result is partial, this file's comparisons only",
+    )
+    assert result.subjects == ("S1",)

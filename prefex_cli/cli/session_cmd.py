@@ -61,7 +61,10 @@ def session(
     ),
     participant: str | None = typer.Option(None, "--participant", help=PARTICIPANT_HELP),
     sim_seed: int | None = typer.Option(
-        None, "--sim-seed", help="Seed of the simulated participant and walker. [default: 0]"
+        None,
+        "--sim-seed",
+        help="Seed of the simulated participant and walker. [default: 0 for the participant; "
+        "the walker's derived from --subject]",
     ),
     sim_beta: float | None = typer.Option(
         None, "--sim-beta", help="Rationality of the simulated participant. [default: 5]"

@@ -33,6 +33,7 @@ from .settings import (
     ParticipantSettings,
     SessionOptions,
     SessionSettings,
+    subject_walker_seed,
 )
 
 SCRIPT_FORMAT_VERSION = 1
@@ -101,9 +102,9 @@ def load_script(path: Path, out_dir: Path | None = None) -> StudyScript:
     )
     sim.finish()
     key_file = top.raw("key_file", None)
-    exo = ExoSettings(
-        top.string("exo", "sim"), None if key_file is None else Path(key_file), participant.seed
-    )
+    walker = participant.seed if sim.has("seed") else subject_walker_seed(subject)
+    key = None if key_file is None else Path(key_file)
+    exo = ExoSettings(top.string("exo", "sim"), key, walker)
     fast = top.boolean("fast", False)
     lsl = top.boolean("lsl", False)
     if lsl and fast:

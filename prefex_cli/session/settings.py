@@ -7,6 +7,7 @@ run with these dataclasses; session/parts.py turns them into objects once.
 from __future__ import annotations
 
 import enum
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,6 +89,14 @@ class SessionSettings:
             raise UsageError("--subject: expected a non-empty subject id")
 
 
+def subject_walker_seed(subject: str) -> int:
+    """The simulated walker's seed of a subject started without ``--sim-seed``: from the
+    subject id (CRC-32 of its UTF-8, below 100,000), so S1, S2 and S7 walk with different gaits
+    and one subject walks the same gait every time. The file records it (``seeds.walker``), and
+    a resumed or validated session walks with the recorded seed."""
+    return zlib.crc32(subject.encode("utf-8")) % 100_000
+
+
 @dataclass(frozen=True)
 class SessionOptions:
     """What the experimenter gave for a session or a validation; None where nothing was given
@@ -114,11 +123,13 @@ class SessionOptions:
             5.0 if self.sim_beta is None else self.sim_beta,
             self.sim_weights,
         )
+        subject = "S1" if self.subject is None else self.subject
+        walker = subject_walker_seed(subject) if self.sim_seed is None else self.sim_seed
         return SessionSettings(
             protocol=self.protocol or protocol,
-            subject="S1" if self.subject is None else self.subject,
+            subject=subject,
             out=out,
-            exo=ExoSettings(self.exo or "sim", self.key_file, sim_seed),
+            exo=ExoSettings(self.exo or "sim", self.key_file, walker),
             participant=participant,
             seed=self.seed,
             fast=bool(self.fast),

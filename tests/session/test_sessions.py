@@ -6,11 +6,13 @@ import itertools
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from prefex_cli.answers import Answer
 from prefex_cli.batch import Batch
 from prefex_cli.errors import SessionAborted, SessionFileError, UsageError
+from prefex_cli.exo.sim.walker import WalkerParams
 from prefex_cli.log.chain import read_chain
 from prefex_cli.log.reader import read_session
 from prefex_cli.protocol import ProtocolSpec
@@ -350,3 +352,24 @@ def test_validation_of_any_segment_validates_the_finished_session(
         assert final is not None and final.preferred_id == outcome.preferred.id
     end = read_session(second).session_end()
     assert isinstance(end, SessionEnd) and end.preferred_id == outcome.preferred.id
+
+
+def test_subjects_without_a_sim_seed_walk_differently(tmp_path: Path, demo: ProtocolSpec) -> None:
+    """The walker's seed defaults to one derived from the subject (CRC-32 modulo 100,000:
+    S1 70,834, S2 34,600, S7 37,639) and is recorded; --sim-seed still sets it."""
+    ratios, hips = {}, {}
+    for subject, seed in (("S1", 70_834), ("S2", 34_600), ("S7", 37_639)):
+        out = tmp_path / f"{subject}.mcap"
+        options = SessionOptions(subject=subject, participant=ParticipantKind.LINEAR, fast=True)
+        settings = options.new_session(demo, out, overwrite=False)
+        assert settings.exo.walker_seed == seed and settings.participant.seed == 0
+        run_session(settings)
+        data = read_session(out)
+        assert data.metadata.seeds.walker == seed
+        walker = WalkerParams.random(np.random.default_rng([seed, 7]))
+        ratios[subject] = walker.stance_swing_ratio
+        hips[subject] = data.telemetry.hip_angle_deg[:5000, 0]
+    assert len(set(ratios.values())) == 3, ratios  # S1 1.335, S2 1.267, S7 1.668 (seed 0: 1.035)
+    assert not np.allclose(hips["S1"], hips["S2"]) and not np.allclose(hips["S2"], hips["S7"])
+    given = SessionOptions(subject="S1", sim_seed=4).new_session(demo, tmp_path / "g", False)
+    assert given.exo.walker_seed == given.participant.seed == 4

@@ -96,6 +96,24 @@ def test_every_figure_caption_names_what_is_simulated(simulated_report) -> None:
             )
 
 
+FLAT = (
+    "The simulated gait of S1, S2 does not respond to the torque, by design (the paper found "
+    "that the profiles did not alter joint kinematics): its kinematics are the same under every "
+    "profile, and a flat figure here is the simulator's, not a finding."
+)
+
+
+def test_the_kinematic_figures_say_the_simulated_gait_ignores_the_torque(
+    simulated_report, real_report
+) -> None:
+    markdown = simulated_report.report_md.read_text(encoding="utf-8")
+    captions = [line for line in markdown.splitlines() if line.startswith("**Figure ")]
+    flat = [line.split(".**", 1)[0] for line in captions if FLAT in line]
+    assert len(flat) == 2 and "Hip-knee synergies" in flat[0] and "Stance-to-swing" in flat[1]
+    real = real_report.report_md.read_text(encoding="utf-8")
+    assert "does not respond to the torque" not in real
+
+
 def test_a_real_session_is_not_called_simulated(real_report) -> None:
     markdown = real_report.report_md.read_text(encoding="utf-8")
     assert "imulated" not in markdown.replace("simulated_", "")

@@ -35,6 +35,23 @@ def simulated_note(subjects: Sequence[SubjectMetrics], sides: Iterable[str]) -> 
     return f" Simulated data: {'; '.join(parts)}."
 
 
+def flat_kinematics_note(subjects: Sequence[SubjectMetrics], sides: Iterable[str]) -> str:
+    """For a figure of kinematics: the subjects whose gait on ``sides`` is prefex's simulated
+    walker, which does not respond to the torque (by design: the paper found that the profiles
+    did not alter joint kinematics), so that a flat figure is not read as a finding. Empty when
+    no subject's gait is simulated."""
+    wanted = set(sides)
+    names = [s.subject for s in subjects if wanted & set(s.provenance.simulated_sides())]
+    if not names:
+        return ""
+    return (
+        f" The simulated gait of {', '.join(names)} does not respond to the torque, by design "
+        "(the paper found that the profiles did not alter joint kinematics): its kinematics "
+        "are the same under every profile, and a flat figure here is the simulator's, not a "
+        "finding."
+    )
+
+
 def _sides_text(sides: tuple[str, ...]) -> str:
     words = [SIDE_WORDS[side] for side in sides]
     if len(words) == 1:

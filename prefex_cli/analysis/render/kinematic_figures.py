@@ -27,7 +27,7 @@ from matplotlib.lines import Line2D
 from ..kinematics import SynergyCurve, synergy_spread_deg
 from ..provenance import EXOSKELETON, MOTION_CAPTURE
 from ..subject import SubjectMetrics
-from .captions import simulated_note
+from .captions import flat_kinematics_note, simulated_note
 from .plan import FigureFile
 from .style import (
     Margins,
@@ -80,7 +80,8 @@ def synergy_figure(
         "the order walked (labels: comparison and trial A or B; each loop shifted right by one "
         "slot, so loops that coincide stay visible); the title gives the largest RMS distance "
         "of a trial's loop from the subject's mean loop (cf. the paper's Fig. 7)."
-        + simulated_note([s for _, s in shown], (MOTION_CAPTURE,)),
+        + simulated_note([s for _, s in shown], (MOTION_CAPTURE,))
+        + flat_kinematics_note([s for _, s in shown], (EXOSKELETON, MOTION_CAPTURE)),
     )
 
 
@@ -161,7 +162,8 @@ def stance_swing_figure(
         f"spans at least {MIN_RATIO_SPAN:g} so that small variations are not magnified, and "
         "subjects are dodged sideways with open markers of their own shape so that equal "
         "curves stay visible (cf. the paper's Fig. 8)."
-        + simulated_note([s for _, s in shown], (EXOSKELETON, MOTION_CAPTURE)),
+        + simulated_note([s for _, s in shown], (EXOSKELETON, MOTION_CAPTURE))
+        + flat_kinematics_note([s for _, s in shown], (EXOSKELETON, MOTION_CAPTURE)),
     )
 
 

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from prefex_cli.analysis.kinematics import SynergyCurve, synergy_spread_deg
 from prefex_cli.analysis.pipeline import analyze_paths
+from prefex_cli.analysis.render.captions import describe_test
 from prefex_cli.analysis.render.kinematic_figures import MIN_RATIO_SPAN, ratio_limits
 from prefex_cli.analysis.render.profile_figures import tested_profiles as profiles_tested
 from prefex_cli.analysis.render.report_text import METHOD_NOTES
@@ -183,3 +184,60 @@ def test_fig2c_shows_each_subjects_tested_profiles_and_the_preferred(
     figures = simulated_report.out_dir / "figures"
     assert (figures / "fig2c_profiles_S1.png").stat().st_size > 5_000
     assert (figures / "fig2c_profiles_S2.svg").exists()
+
+
+@pytest.mark.parametrize("count", [1, 2])
+def test_fig9s_title_fits_the_figure_when_the_test_is_not_informative(
+    tmp_path: Path, monkeypatch, count: int
+) -> None:
+    """n < 6: the title is the long 'not informative' sentence, wrapped inside the figure."""
+    from prefex_cli.analysis.group import group_metrics
+    from prefex_cli.analysis.render import gait_figures
+
+    drawn = []
+    real_save = gait_figures.save
+
+    def keep(figure, *args):
+        drawn.append(figure)
+        return real_save(figure, *args)
+
+    monkeypatch.setattr(gait_figures, "save", keep)
+    subjects = [analyze_subject(build(s).session, [], None, "") for s in SUBJECTS[:count]]
+    group = group_metrics(subjects)
+    assert "not informative" in describe_test(group)
+    gait_figures.power_ratio_figure(subjects, group, tmp_path, ["test"])
+    figure = drawn[0]
+    renderer = figure.canvas.get_renderer()
+    title = figure.axes[0].title
+    box, whole = title.get_window_extent(renderer), figure.bbox
+    assert whole.x0 <= box.x0 and box.x1 <= whole.x1 and box.y1 <= whole.y1, (box, whole)
+    assert title.get_text().replace("\n", " ") == describe_test(group)
+    axes_top = figure.axes[0].get_window_extent(renderer).y1
+    assert box.y0 >= axes_top  # above the axes, not over the points
+
+
+def test_the_validation_table_uses_the_reports_numbers_and_words(simulated_report) -> None:
+    markdown = simulated_report.report_md.read_text(encoding="utf-8")
+    header = next(line for line in markdown.splitlines() if "validation comparison" in line)
+    assert header == (
+        "| validation comparison | preferred profile | against it | answer | preferred chosen |"
+    )
+    lines = markdown.splitlines()
+    start = lines.index(header) + 2
+    rows = [line.split(" | ") for line in lines[start:] if line.startswith("| ")]
+    rows = rows[: next(i for i, r in enumerate(rows) if not r[0].strip("| ").isdigit())] or rows
+    numbers = [int(r[0].strip("| ")) for r in rows if r[0].strip("| ").isdigit()]
+    assert numbers[:3] == [1, 2, 3]
+    assert not re.search(r"\b20\d\d\b", "\n".join(lines[start : start + len(numbers)]))
+    assert all(
+        re.fullmatch(
+            r"the preferred, (peak torques (raised|lowered)|peak times (later|earlier)|rise "
+            r"times (longer|shorter))",
+            r[2],
+        )
+        for r in rows[: len(numbers)]
+    ), rows
+    assert {r[4].strip(" |") for r in rows[: len(numbers)]} <= {"yes", "no", "about equal"}
+    summary = next(line for line in lines if "validation (preferred chosen)" in line)
+    assert "peak_" not in summary and "rise_" not in summary
+    assert re.search(r"\| (peak torques|peak times|rise times): (yes|no)", markdown)

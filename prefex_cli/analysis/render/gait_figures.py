@@ -3,6 +3,7 @@ discarded profiles (Fig. 9); the kinematic ones (Fig. 7, 8) are in kinematic_fig
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -28,6 +29,8 @@ from .style import (
 )
 
 PERCENT = CYCLE_GRID * 100.0
+#: Characters of an 8.5 pt title line across Fig. 9's axes (5.45 in wide).
+TITLE_CHARS = 80
 
 
 def preferred_figure(
@@ -93,7 +96,11 @@ def preferred_figure(
 def power_ratio_figure(
     subjects: Sequence[SubjectMetrics], group: GroupMetrics, directory: Path, sources: Sequence[str]
 ) -> FigureFile:
-    figure, axes = new_figure(6.5, 3.4, margins=Margins(left_in=0.85, top_in=0.4))
+    # the test's description is one long line when it is not informative (n < 6): wrapped to
+    # the axes' width, with room above them for every line
+    title = textwrap.fill(describe_test(group), TITLE_CHARS)
+    top_in = 0.2 + 0.15 * (title.count("\n") + 1)
+    figure, axes = new_figure(6.5, 3.4, margins=Margins(left_in=0.85, top_in=top_in))
     ax = axes[0][0]
     for index, s in enumerate(subjects):
         color = subject_color(index)
@@ -112,7 +119,7 @@ def power_ratio_figure(
     ax.set_xlim(-0.6, len(subjects) - 0.4)
     ax.set_ylabel("Power ratio PR (–)\nmean|P−| / mean(P+)")
     ax.grid(axis="x", visible=False)
-    ax.set_title(describe_test(group), fontsize=8.5)
+    ax.set_title(title, fontsize=8.5)
     ax.legend(
         handles=[
             Line2D([], [], marker="o", color="0.3", linestyle="none", label="chosen (left)"),

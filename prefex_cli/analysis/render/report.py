@@ -119,7 +119,10 @@ def _overview(subjects: Sequence[SubjectMetrics]) -> Block:
     rows = []
     for s in subjects:
         validation = (
-            ", ".join(f"{g}: {'yes' if ok else 'no'}" for g, ok in s.validation_by_group().items())
+            ", ".join(
+                f"{group_words(g)}: {'yes' if ok else 'no'}"
+                for g, ok in s.validation_by_group().items()
+            )
             or "none"
         )
         state = _state(s)
@@ -185,6 +188,26 @@ def _pr_sentence(subjects: Sequence[SubjectMetrics]) -> str:
         f"Chosen profiles had the lower mean PR in {lower} of {len(pairs)} subject(s) "
         "with both values."
     )
+
+
+#: A validation group in the words of the rest of the report, and what its sign does.
+_GROUP_WORDS = {
+    "peak_torques": ("peak torques", "raised", "lowered"),
+    "peak_times": ("peak times", "later", "earlier"),
+    "rise_times": ("rise times", "longer", "shorter"),
+}
+
+
+def group_words(group: str) -> str:
+    """A validation group as the report writes it ('peak torques')."""
+    return _GROUP_WORDS.get(group, (group.replace("_", " "), "+", "-"))[0]
+
+
+def perturbation_words(group: str, sign: int) -> str:
+    """The perturbed profile of a validation comparison as the report names it: 'the
+    preferred, peak torques raised' (the file's id, 2000 + k, is no profile of the batch)."""
+    words, up, down = _GROUP_WORDS.get(group, (group.replace("_", " "), "+", "-"))
+    return f"the preferred, {words} {up if sign > 0 else down}"
 
 
 def _session_files(s: SubjectMetrics) -> tuple[str, ...]:
@@ -265,21 +288,19 @@ def _subject(s: SubjectMetrics) -> list[Block]:
             Block(
                 "table",
                 header=(
-                    "validation",
-                    "group",
-                    "sign",
-                    "perturbed profile",
+                    "validation comparison",
+                    "preferred profile",
+                    "against it",
                     "answer",
                     "preferred chosen",
                 ),
                 rows=tuple(
                     (
-                        str(o.index),
-                        o.group,
-                        f"{o.sign:+d}",
-                        cell(o.perturbed_id),
+                        str(o.index + 1),
+                        str(o.preferred_id),
+                        perturbation_words(o.group, o.sign),
                         o.answer,
-                        cell(o.preferred_chosen),
+                        {True: "yes", False: "no", None: "about equal"}[o.preferred_chosen],
                     )
                     for o in s.validation
                 ),

@@ -3,11 +3,18 @@
 Each job opens the device and the session file, runs, and on every way out (done, Q, Ctrl-C,
 a lost device, a full disk, a bug) turns assistance off first, then writes the end event and
 closes the file cleanly. What was recorded is never lost: answers are flushed as they are taken.
+
+On the virtual clock (``--fast``) a session of 20 minutes is walked in seconds, so a validation
+started right after it would begin (host time now) inside the session's log times, and opened
+together in Foxglove the two would interleave on the same topics. A fast validation's clock
+starts after the last log time of the session it validates (by ``SEGMENT_GAP_NS``), or now if
+that is later; in real time the validation comes after the session anyway.
 """
 
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, replace
@@ -19,7 +26,7 @@ from ..batch import Batch, generate_batch
 from ..errors import PrefexError, SessionAborted, SessionFileError, SessionWriteError
 from ..exo.device import Exoskeleton
 from ..learning.learner import Learner
-from ..log.chain import SessionChain
+from ..log.chain import SEGMENT_GAP_NS, SessionChain
 from ..log.writer import SessionWriter
 from ..lsl.outlets import LslStreams
 from ..profiles import TorqueProfile
@@ -187,7 +194,8 @@ def run_validation(
         incomplete_allowed=not chain.complete,
     )
     segment = SegmentRecord(session_id=new_session_id())
-    run = _Run(SessionKind.VALIDATION, batch, seeds, profiles, segment, source)
+    origin = _after_session_ns(chain) if settings.fast else None
+    run = _Run(SessionKind.VALIDATION, batch, seeds, profiles, segment, source, origin)
     with _open(settings, run, observer, keys) as driver:
         participant = participant_factory(settings.participant, settings.protocol)
         comparisons = ComparisonRunner(driver, settings.protocol.timing, participant)
@@ -195,6 +203,12 @@ def run_validation(
         outcome = ValidationOutcome(preferred, tuple(results))
         driver.event(SessionEnd(True, preferred.id, validation=outcome.by_group()))
     return outcome
+
+
+def _after_session_ns(chain: SessionChain) -> int | None:
+    """A fast validation's clock origin: after the session's last log time, or now if later."""
+    last = chain.last_log_time_ns
+    return None if last is None else max(time.time_ns(), last + SEGMENT_GAP_NS)
 
 
 def preferred_profile(chain: SessionChain, allow_incomplete: bool = False) -> TorqueProfile:

@@ -373,3 +373,21 @@ def test_subjects_without_a_sim_seed_walk_differently(tmp_path: Path, demo: Prot
     assert not np.allclose(hips["S1"], hips["S2"]) and not np.allclose(hips["S2"], hips["S7"])
     given = SessionOptions(subject="S1", sim_seed=4).new_session(demo, tmp_path / "g", False)
     assert given.exo.walker_seed == given.participant.seed == 4
+
+
+def test_a_fast_validation_is_placed_after_the_session_it_validates(
+    tmp_path: Path, demo: ProtocolSpec
+) -> None:
+    """On the virtual clock the session's minutes pass in seconds: its validation's log times
+    start after the session's last one, so the two do not interleave when opened together."""
+    session = tmp_path / "s.mcap"
+    run_session(settings_for(demo, session))
+    chain = read_chain(session)
+    run_validation(settings_for(demo, tmp_path / "v.mcap"), chain)
+    data = read_session(tmp_path / "v.mcap")
+    last = chain.last_log_time_ns
+    assert last is not None and last - chain.metadata.origin_ns > 50e9  # 4 comparisons of 14 s
+    assert data.metadata.origin_ns >= last + 1_000_000
+    first = min(e.time_ns for e in data.events)
+    assert first >= data.metadata.origin_ns > last
+    assert int(data.telemetry_log_time_ns[0]) > last

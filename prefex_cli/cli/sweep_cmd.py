@@ -103,14 +103,13 @@ def sweep_command(
                 progress.update(
                     bar,
                     completed=state.participants_done,
-                    cells=f"cells {state.cells_done}/{state.cells}",
+                    cells=cells_text(state),
                     rate=state.rate,
                     left=state.remaining_s,
                 )
                 if state.finished_cell is not None:
-                    cell = spec.cells[state.finished_cell]
                     progress.console.print(
-                        f"cell {cell.index + 1}/{len(spec.cells)} done: {cell.label}",
+                        cell_done_line(spec, state),
                         markup=False,
                         highlight=False,
                         soft_wrap=True,
@@ -149,6 +148,19 @@ def sweep_command(
             markup=False,
         )
         console.print(f"Wrote {report}, {summary} and {out / 'results.parquet'}", markup=False)
+
+
+def cells_text(state: SweepProgress) -> str:
+    """The bar's count of finished cells: ``cells 1/6``."""
+    return f"cells {state.cells_done}/{state.cells}"
+
+
+def cell_done_line(spec: SweepSpec, state: SweepProgress) -> str:
+    """The line for the cell ``state`` finished, with the bar's count: cells finish in any
+    order on a cluster, so cell 2 may be the first done (``cell 2 done, cells 1/6: ...``)."""
+    assert state.finished_cell is not None
+    cell = spec.cells[state.finished_cell]
+    return f"cell {cell.index + 1} done, {cells_text(state)}: {cell.label}"
 
 
 class _RateColumn(ProgressColumn):

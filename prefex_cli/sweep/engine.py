@@ -10,6 +10,7 @@ participant's rows depend on the cell and its index only (rows.py).
 from __future__ import annotations
 
 import logging
+import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -250,13 +251,7 @@ class DaskCluster:
             ) from None
         logging.getLogger("distributed").setLevel(logging.ERROR)
         if self.scheduler is None:
-            self.cluster = LocalCluster(
-                n_workers=self.workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-                silence_logs=logging.ERROR,
-            )
+            self.cluster = local_cluster(LocalCluster, self.workers)
             self.client = Client(self.cluster)
             plural = "es" if self.workers != 1 else ""
             return DaskRunner(
@@ -303,6 +298,45 @@ class DaskCluster:
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+
+
+#: Dask's default worker environment (distributed.nanny.pre-spawn-environ) that prefex's local
+#: workers leave out: MALLOC_TRIM_THRESHOLD_=65536 makes glibc hand freed memory back to the
+#: system at every large free, and the learner, which allocates and frees its particle arrays
+#: at every update, then runs about 2.3x slower (8 participants of the paper's protocol: 4.74 s
+#: against 2.07 s). A sweep's memory is small; its speed is the point.
+UNSET_WORKER_ENVIRON = ("MALLOC_TRIM_THRESHOLD_",)
+
+
+def local_cluster(cluster_class: type[LocalCluster], workers: int) -> LocalCluster:
+    """A LocalCluster of ``workers`` single-threaded processes, started without the variables
+    of UNSET_WORKER_ENVIRON and leaving this process's environment as it was: Dask's nanny runs
+    here and writes its pre-spawn environment into ``os.environ`` (where every process started
+    later, a benchmark's baseline included, would inherit it)."""
+    import dask
+
+    saved = dict(os.environ)
+    unset = {f"distributed.nanny.pre-spawn-environ.{name}": None for name in UNSET_WORKER_ENVIRON}
+    try:
+        with dask.config.set(unset):
+            return cluster_class(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+    finally:
+        restore_environ(saved)
+
+
+def restore_environ(saved: dict[str, str]) -> None:
+    """Put ``os.environ`` back to ``saved`` (what was added removed, what changed restored)."""
+    for name in set(os.environ) - set(saved):
+        del os.environ[name]
+    for name, value in saved.items():
+        if os.environ.get(name) != value:
+            os.environ[name] = value
 
 
 def _worker_version() -> str:

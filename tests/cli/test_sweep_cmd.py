@@ -63,10 +63,12 @@ def test_the_screen_names_the_sweep_the_cells_and_the_files(tmp_path: Path) -> N
     assert lines[-2].endswith(f" s, 0 found in {out}.")
     assert "Comparisons needed for top1 >= 0.5" in run.stdout
     assert run.stderr.splitlines() == [
-        "cell 1/4 done: participant.model=linear, learning.stop=none",
-        "cell 2/4 done: participant.model=linear, learning.stop={p_best: 0.3, min_comparisons: 2}",
-        "cell 3/4 done: participant.model=ideal, learning.stop=none",
-        "cell 4/4 done: participant.model=ideal, learning.stop={p_best: 0.3, min_comparisons: 2}",
+        "cell 1 done, cells 1/4: participant.model=linear, learning.stop=none",
+        "cell 2 done, cells 2/4: participant.model=linear, learning.stop={p_best: 0.3, "
+        "min_comparisons: 2}",
+        "cell 3 done, cells 3/4: participant.model=ideal, learning.stop=none",
+        "cell 4 done, cells 4/4: participant.model=ideal, learning.stop={p_best: 0.3, "
+        "min_comparisons: 2}",
     ]
     again = prefex("sweep", sweep, "-o", out, "--serial")
     assert again.returncode == 0 and again.stderr == ""
@@ -211,3 +213,18 @@ def test_the_shipped_example_runs_with_one_participant_per_cell(tmp_path: Path) 
     )
     cells = json.loads((out / "summary.json").read_text())["cells"]
     assert [len(c["per_comparison"]) for c in cells] == [30, 16, 30, 16, 30, 16]  # stop: auto
+
+
+def test_a_cell_finished_out_of_order_says_the_bars_count(tmp_path: Path) -> None:
+    """On a cluster cell 2 can finish first: its line says cells 1/4, as the bar does."""
+    from prefex_cli.cli.sweep_cmd import cell_done_line, cells_text
+    from prefex_cli.sweep.engine import SweepProgress
+    from prefex_cli.sweep.spec import load_sweep
+
+    spec = load_sweep(write_sweep(tmp_path))
+    state = SweepProgress(1, 4, 6, 24, 6, 1.0, finished_cell=1)
+    assert cells_text(state) == "cells 1/4"
+    assert cell_done_line(spec, state) == (
+        "cell 2 done, cells 1/4: participant.model=linear, learning.stop={p_best: 0.3, "
+        "min_comparisons: 2}"
+    )

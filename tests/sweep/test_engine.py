@@ -99,3 +99,33 @@ def test_one_sweep_at_a_time_writes_a_folder(tmp_path: Path) -> None:
         f"{tmp_path / 'out'}: another prefex sweep is writing this folder; wait for it or "
         "choose another --out"
     )
+
+
+def _environ(name: str) -> str | None:
+    import os
+
+    return os.environ.get(name)
+
+
+def test_local_workers_run_without_dasks_malloc_trim_and_leave_this_environment_alone(
+    monkeypatch,
+) -> None:
+    """Dask's default worker environment sets MALLOC_TRIM_THRESHOLD_=65536 (the learner then
+    runs about 2.3x slower), and its nanny, which runs in this process, writes it into
+    os.environ too. prefex's local cluster leaves it out and this process's environment as it
+    was; a value the user set is passed on."""
+    import os
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    monkeypatch.setenv("PREFEX_TEST_MARK", "kept")
+    before = dict(os.environ)
+    with DaskCluster(workers=1) as runner:
+        assert dict(os.environ) == before
+        worker = runner.client.run(_environ, "MALLOC_TRIM_THRESHOLD_")
+        assert list(worker.values()) == [None]
+        assert list(runner.client.run(_environ, "PREFEX_TEST_MARK").values()) == ["kept"]
+    assert dict(os.environ) == before
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "131072")
+    with DaskCluster(workers=1) as runner:
+        worker = runner.client.run(_environ, "MALLOC_TRIM_THRESHOLD_")
+        assert list(worker.values()) == ["131072"]

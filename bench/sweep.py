@@ -1,19 +1,31 @@
 """Benchmark of prefex sweep's scaling (issue 18, item 5).
 
 One cell of the paper's protocol (linear participants, beta 5, 12 comparisons), ``--participants``
-participants in chunks of ``--chunk``, run four ways on the same chunks:
+participants in chunks of ``--chunk``, run five ways on the same chunks:
 
 - serially in this process (sweep.engine.SerialRunner);
-- on a Dask LocalCluster of 1 and of 2 single-threaded worker processes (DaskRunner);
+- serially in one plain process started fresh, in the environment this benchmark started
+  with (a subprocess: nothing a Dask cluster started here changed can reach it): the baseline
+  the clusters are measured against;
+- on prefex's Dask LocalCluster (sweep.engine.local_cluster) of 1 and of 2 single-threaded
+  worker processes (DaskRunner);
 - on 2 plain local processes (concurrent.futures with spawned workers, one BLAS thread each):
   the baseline of Dask's overhead.
+
+Dask's default worker environment sets MALLOC_TRIM_THRESHOLD_=65536, with which the learner
+runs about 2.3x slower, and its nanny writes it into this process's environment, where the
+plain processes started after the clusters inherited it: both Dask and the baseline were
+handicapped, and their ratio hid it. prefex's local cluster leaves it out and restores the
+environment; this benchmark says whether the environment is still clean after the clusters.
 
 Clusters and pools are started and warmed up (every worker imports prefex and runs one
 participant) before the clock starts: the figures are the steady-state throughput, and the
 start-up is printed apart. Each way runs ``--repeats`` times, interleaved; the best run counts
 (the machine's other load only ever slows a run). Every way must give the same rows.
 
-Targets: 2 workers >= 1.7x one worker; Dask's overhead <= 10 % against plain processes.
+Targets: 2 Dask workers >= 1.7x one plain process, and >= 1.7x one Dask worker; Dask's
+overhead <= 10 % against plain processes. The work is CPU-bound: on a shared machine the
+figures move with the other load (the load average is printed with them).
 
     python -m bench.sweep [--quick] [--participants 24] [--chunk 2] [--repeats 2]
 
@@ -31,8 +43,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
+import hashlib
 import json
 import logging
+import subprocess
+import sys
 import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -43,8 +58,12 @@ from distributed import Client, LocalCluster
 
 from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.simulate import SimulationConfig
-from prefex_cli.sweep.engine import DaskRunner, Runner, SerialRunner, Task
+from prefex_cli.sweep.engine import DaskRunner, Runner, SerialRunner, Task, local_cluster
 from prefex_cli.sweep.rows import ChunkRows, run_chunk
+
+#: The environment this benchmark started with (importing Dask changes none of it): the fresh
+#: plain process's.
+CLEAN_ENVIRON = dict(os.environ)
 
 
 class PoolRunner:
@@ -84,26 +103,48 @@ def timed(
     return time.perf_counter() - started, [r for _, r in rows]
 
 
-def same(a: list[ChunkRows], b: list[ChunkRows]) -> bool:
-    return all(
-        x.preference == y.preference
-        and np.array_equal(x.stopped_at, y.stopped_at)
-        and all(np.array_equal(x.traces[n], y.traces[n], equal_nan=True) for n in x.traces)
-        for x, y in zip(a, b, strict=True)
-    )
+def digest(rows: list[ChunkRows]) -> str:
+    """One hash of every chunk's rows (what "the same rows" compares, across processes)."""
+    h = hashlib.sha256()
+    for chunk in rows:
+        h.update(repr(chunk.preference).encode())
+        h.update(np.ascontiguousarray(chunk.stopped_at).tobytes())
+        for name in sorted(chunk.traces):
+            h.update(name.encode())
+            h.update(np.ascontiguousarray(chunk.traces[name]).tobytes())
+    return h.hexdigest()
 
 
-def local_cluster(workers: int) -> tuple[LocalCluster, Client, float]:
+def cluster(workers: int) -> tuple[LocalCluster, Client, float]:
     started = time.perf_counter()
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
+    made = local_cluster(LocalCluster, workers)
+    client = Client(made)
+    return made, client, time.perf_counter() - started
+
+
+def plain_process(participants: int, chunk: int) -> tuple[float, str]:
+    """(wall time, rows digest) of the serial run in a fresh process, clean environment."""
+    done = subprocess.run(
+        [
+            *(sys.executable, "-m", "bench.sweep", "--plain-process"),
+            *("--participants", str(participants), "--chunk", str(chunk)),
+        ],
+        env=CLEAN_ENVIRON,
+        capture_output=True,
+        text=True,
+        timeout=3600,
+        check=True,
     )
-    client = Client(cluster)
-    return cluster, client, time.perf_counter() - started
+    result = json.loads(done.stdout.splitlines()[-1])
+    return float(result["wall_s"]), str(result["digest"])
+
+
+def _plain_process_main(participants: int, chunk: int) -> None:
+    """In the fresh process: warm up, then time the serial run; one JSON line."""
+    runner = SerialRunner()
+    warm_up(runner, 1)
+    wall, rows = timed(runner, work(participants, chunk))
+    print(json.dumps({"wall_s": wall, "digest": digest(rows)}))
 
 
 def warm_up(runner: Runner, workers: int) -> None:
@@ -117,15 +158,20 @@ def main() -> None:
     parser.add_argument("--chunk", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--quick", action="store_true", help="8 participants, 1 repeat")
+    parser.add_argument("--plain-process", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.plain_process:
+        _plain_process_main(args.participants, args.chunk)
+        return
     logging.getLogger("distributed").setLevel(logging.ERROR)
     if args.quick:
         args.participants, args.repeats = 8, 1
     tasks = work(args.participants, args.chunk)
 
     startup = {}
-    cluster1, client1, startup["dask_1"] = local_cluster(1)
-    cluster2, client2, startup["dask_2"] = local_cluster(2)
+    cluster1, client1, startup["dask_1"] = cluster(1)
+    cluster2, client2, startup["dask_2"] = cluster(2)
+    clean = dict(os.environ) == CLEAN_ENVIRON
     started = time.perf_counter()
     pool = ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn"))
     runners: dict[str, Runner] = {
@@ -141,24 +187,29 @@ def main() -> None:
     warm_up(runners["serial"], 1)
 
     best: dict[str, float] = {}
-    reference: list[ChunkRows] | None = None
+    reference: str | None = None
     identical = True
     try:
         for repeat in range(args.repeats):
-            for name, runner in runners.items():
-                wall, rows = timed(runner, tasks)
+            for name in ("plain_1", *runners):
+                if name == "plain_1":
+                    wall, rows_digest = plain_process(args.participants, args.chunk)
+                else:
+                    wall, rows = timed(runners[name], tasks)
+                    rows_digest = digest(rows)
                 best[name] = min(best.get(name, wall), wall)
-                reference = reference or rows
-                identical &= same(reference, rows)
+                reference = reference or rows_digest
+                identical &= rows_digest == reference
                 print(f"repeat {repeat + 1} {name:12s} {wall:7.2f} s", flush=True)
     finally:
         pool.shutdown()
-        for client, cluster in ((client1, cluster1), (client2, cluster2)):
+        for client, made in ((client1, cluster1), (client2, cluster2)):
             client.close()
-            cluster.close()
+            made.close()
 
     rate = {name: args.participants / wall for name, wall in best.items()}
     speedup = rate["dask_2"] / rate["dask_1"]
+    over_plain = rate["dask_2"] / rate["plain_1"]
     overhead = best["dask_2"] / best["processes_2"] - 1.0
     per_worker = rate["dask_2"] / 2
     print()
@@ -166,19 +217,22 @@ def main() -> None:
         f"{args.participants} participants (paper protocol, 12 comparisons), chunks of "
         f"{args.chunk}, best of {args.repeats}, load average {os.getloadavg()[0]:.1f}"
     )
-    print(f"{'way':28s} {'participants/s':>15s} {'start-up s':>11s}")
+    print(f"{'way':31s} {'participants/s':>15s} {'start-up s':>11s}")
     labels = {
         "serial": "serial (this process)",
+        "plain_1": "1 plain process (fresh, clean)",
         "dask_1": "Dask LocalCluster, 1 worker",
         "dask_2": "Dask LocalCluster, 2 workers",
         "processes_2": "2 plain local processes",
     }
     for name, label in labels.items():
         up = f"{startup[name]:11.2f}" if name in startup else f"{'':11s}"
-        print(f"{label:28s} {rate[name]:15.3f} {up}")
-    print(f"2 workers / 1 worker: {speedup:.2f}x (target >= 1.7x)")
+        print(f"{label:31s} {rate[name]:15.3f} {up}")
+    print(f"2 Dask workers / 1 plain process: {over_plain:.2f}x (target >= 1.7x)")
+    print(f"2 Dask workers / 1 Dask worker: {speedup:.2f}x (target >= 1.7x)")
     print(f"Dask overhead against plain processes: {100 * overhead:+.1f} % (target <= 10 %)")
     print(f"rows identical in every way: {identical}")
+    print(f"this process's environment unchanged by the clusters: {clean}")
     print(f"expected on 64 cores at this per-worker rate: {64 * per_worker:.0f} participants/s")
     print(
         json.dumps(
@@ -187,6 +241,8 @@ def main() -> None:
                 "chunk": args.chunk,
                 "rate_per_s": {k: round(v, 4) for k, v in rate.items()},
                 "speedup_2_over_1": round(speedup, 3),
+                "speedup_2_over_plain_1": round(over_plain, 3),
+                "environment_clean": clean,
                 "dask_overhead": round(overhead, 4),
                 "startup_s": {k: round(v, 2) for k, v in startup.items()},
                 "identical": identical,

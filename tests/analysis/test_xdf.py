@@ -18,7 +18,7 @@ from prefex_cli.analysis.gait import contact_edges, match_strikes, strikes_from_
 from prefex_cli.analysis.recording_fit import check_placed
 from prefex_cli.analysis.timeline import on_session_clock
 from prefex_cli.analysis.xdf import read_xdf
-from prefex_cli.analysis.xdf_import import import_xdf
+from prefex_cli.analysis.xdf_import import align_xdf, import_xdf
 from prefex_cli.analysis.xdf_mocap import XdfOptions
 from prefex_cli.cli.main import app
 from prefex_cli.errors import SessionFileError, UsageError
@@ -518,3 +518,22 @@ def test_analyze_names_a_malformed_xdf_in_one_line(written, tmp_path: Path) -> N
         "overwritten)"
     ]
     assert "read length" not in result.output
+
+
+def test_the_real_eeg_stream_named_as_legs_is_refused(subject_data) -> None:
+    """clock_resets.xdf's BioSemi EEG (8 unlabelled channels, 100 Hz) named as hip, knee and
+    contact channels: joined on main at r = 0.01 with thousands of 'strikes'."""
+    recording = read_xdf(example("clock_resets.xdf"))
+    options = XdfOptions.parse(
+        "BioSemi",
+        "right_hip=0,left_hip=1,right_knee=2,left_knee=3,right_contact=4,left_contact=5",
+    )
+    with pytest.raises(SessionFileError) as refused:
+        align_xdf(recording, subject_data.session, options)
+    assert re.fullmatch(
+        rf"{re.escape(recording.path)}: not joined to subject S1's session: its hip flexion "
+        r"correlates with the exoskeleton's hip angle at r = -?0\.0\d at best \(aligned by first "
+        r"heel strike \+ cross-correlation; at least 0\.5 needed\): not a recording of this "
+        "walk; the report uses the motion capture recorded in the session file",
+        str(refused.value),
+    ), str(refused.value)

@@ -59,6 +59,9 @@ def analyze_subject_files(
         *(v.path for v in validations),
     ]
     for data in (session, *validations):
+        if data is not None and data.damage:  # a chain's already names its segments
+            named = len(data.segments) > 1
+            warnings.append(data.damage if named else f"{data.path}: {data.damage}")
         for lost in () if data is None else data.lost_ends:
             warnings.append(
                 f"{lost}: its end was lost (cut short by a crash, or damaged); analyzing what "

@@ -200,6 +200,8 @@ def validate(
             None,
         )
         chain = read_chain(session_file)
+        for line in chain.damage_lines():
+            console.print(line, markup=False)
         settings = inherited_settings(chain, options, out, overwrite, strict=False)
         settings = replace(settings, lsl=lsl, lsl_wait_s=lsl_wait)
         with frontend(settings) as (observer, keys):
@@ -268,6 +270,10 @@ def frontend(settings: SessionSettings) -> Iterator[tuple[SessionObserver, Opera
 def _print_resume(plan: ResumePlan) -> None:
     for report in plan.salvaged:
         console.print(report.summary(), markup=False)
+    salvaged = {report.out_path for report in plan.salvaged}
+    for path, line in zip(plan.chain.paths, plan.chain.segments, strict=True):
+        if line.damage and path not in salvaged:  # a salvage's summary said it already
+            console.print(f"{path}: {line.damage}", markup=False)
     chain = plan.chain
     settings = plan.settings
     segments = "" if len(chain.segments) == 1 else f" ({len(chain.segments)} segments)"

@@ -238,6 +238,10 @@ class SessionChain:
         end = self.segments[-1].session_end()
         return bool(end is not None and end.completed)
 
+    def damage_lines(self) -> tuple[str, ...]:
+        """``SEGMENT: what damage cost`` for each damaged segment (log/damage.py)."""
+        return tuple(f"{s.path}: {s.damage}" for s in self.segments if s.damage)
+
     @property
     def lost_ends(self) -> tuple[str, ...]:
         """The segments whose end was lost in a crash."""

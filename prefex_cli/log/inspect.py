@@ -58,6 +58,7 @@ class Inspection:
     chain_problem: str | None
     stop_reason: str | None = None  # the stopping rule ended the session early, and why
     misfit: str | None = None  # the fit check's warning after the last answer of this file
+    damage: str | None = None  # what damage in the file cost, one line (log/damage.py)
 
 
 def _stop_reason(learning: Sequence[LearningRecord], planned: int | None) -> str | None:
@@ -105,6 +106,7 @@ def inspect_file(path: str | Path) -> Inspection:
         ),
         chain=chain,
         chain_problem=problem,
+        damage=session.damage,
     )
 
 
@@ -150,6 +152,8 @@ def inspection_lines(inspection: Inspection) -> list[str]:
         f"Duration:    {i.duration_s:.1f} s of log time",
         f"State:       {_state(i)}",
     ]
+    if i.damage is not None:
+        lines.append(f"Damage:      {i.damage}")
     if meta.kind is SessionKind.SESSION:
         planned = f" of {meta.comparisons_planned}" if meta.comparisons_planned is not None else ""
         lines.append(f"Comparisons: {len(i.learned)}{planned} answered in this file")

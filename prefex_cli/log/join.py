@@ -125,6 +125,7 @@ def _concatenated(chain: SessionChain, segments: Iterable[SessionData]) -> Sessi
         mocap_log_time_ns=np.concatenate([s.mocap_log_time_ns for s in parts]),
         salvaged_from=next((s.salvaged_from for s in parts if s.salvaged_from), None),
         lost_ends=chain.lost_ends,
+        damage="; ".join(chain.damage_lines()) or None,
         last_log_time_ns=_last_time_ns(parts[-1]),
     )
 

@@ -39,6 +39,7 @@ from .channels import (
     SALVAGE_RECORD,
     TELEMETRY_BLOCK_TOPIC,
 )
+from .damage import damage_line
 from .scan import FileScan, scan_file
 
 if TYPE_CHECKING:
@@ -79,11 +80,14 @@ def records_from_scan(scan: FileScan) -> SessionRecords:
     metadata = session_metadata(scan)
     salvage = scan.metadata.get(SALVAGE_RECORD, {})
     end_lost = not scan.complete or salvage.get("end_lost") == "true"
+    learning = latest_per_comparison(_learning(scan))
+    damage = damage_line(scan, (r.comparison for r in learning)) or salvage.get("damage") or None
     return SessionRecords(
         path=scan.path,
         metadata=metadata,
         events=_events(scan),
-        learning=latest_per_comparison(_learning(scan)),
+        learning=learning,
+        damage=damage,
         truncated=end_lost,
         segments=(scan.path,),
         salvaged_from=salvage.get("source"),

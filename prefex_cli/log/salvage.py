@@ -1,29 +1,29 @@
 """Salvage: rewrite what a crashed session file holds into a valid, finished MCAP file.
 
-The records are read in file order with ``mcap``'s StreamReader (CRCs checked) until the first
-one that fails (the end a crash left), then written unchanged with a new Writer, with the same
-header, channels, metadata and message times, plus a Metadata record ``prefex.salvage`` saying
-where the file came from and whether its end was lost (the reader then reports it truncated).
+The records are read in file order by scan.py's linear scan (CRCs checked; a damaged chunk is
+skipped and the scan goes on at the next chunk; it ends where a crash left the file), then
+written unchanged with a new Writer, with the same header, channels, metadata and message
+times, plus a Metadata record ``prefex.salvage`` saying where the file came from, whether its
+end was lost (the reader then reports it truncated) and what damage cost (``damage``, the
+line log/damage.py makes; empty when there was none).
 """
 
 from __future__ import annotations
 
-import io
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import orjson
-from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
 from .. import __version__
 from ..errors import SessionFileError
-from .channels import LEARNING_TOPIC, SALVAGE_RECORD
-from .reader import SUMMARY_TOPICS, session_metadata
-from .scan import scan_file
+from .channels import CHANNELS, LEARNING_TOPIC, SALVAGE_RECORD
+from .reader import read_records
+from .scan import FileScan, linear_records
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,7 @@ class SalvageReport:
     last_log_time_ns: int | None
     end_lost: bool  # the writer had not finished the file
     stopped_by: str  # what ended the scan early ("" when the file was complete)
+    damage: str | None = None  # what damage cost (log/damage.py), None when there was none
 
     @property
     def duration_s(self) -> float:
@@ -53,10 +54,11 @@ class SalvageReport:
             if self.end_lost
             else "the file was complete"
         )
+        damage = f"; {self.damage}" if self.damage else ""
         return (
             f"Recovered {total} messages ({self.duration_s:.1f} s, {self.comparisons} "
             f"answered comparison{'' if self.comparisons == 1 else 's'}) from {self.source} "
-            f"into {self.out_path}; {state}"
+            f"into {self.out_path}; {state}{damage}"
         )
 
 
@@ -67,6 +69,12 @@ class _Recovered:
     complete: bool = False
     stopped_by: str = ""
     earlier_loss: bool = False  # the source is itself a salvage whose end was lost
+    earlier_damage: str = ""  # the source is a salvage of a damaged file: what that cost
+    damage: str | None = None
+    #: every channel the scan knows (some named from prefex's layout when their Channel
+    #: record was lost with its chunk), and those it had to name so
+    channels: dict[int, Any] = field(default_factory=dict)
+    undefined: set[int] = field(default_factory=set)
 
 
 def salvage(path: str | Path, out_path: str | Path, *, overwrite: bool = False) -> SalvageReport:
@@ -82,27 +90,40 @@ def salvage(path: str | Path, out_path: str | Path, *, overwrite: bool = False) 
         )
     if Path(target).exists() and not overwrite:
         raise SessionFileError(target, "already exists; choose another file or remove it first")
-    session_metadata(scan_file(source, SUMMARY_TOPICS))  # a prefex session this prefex reads
-    recovered = _recover(Path(source).read_bytes())
+    damage = read_records(source).damage  # a prefex session this prefex reads; its damage
+    recovered = _recover(source)
+    recovered.damage = damage
     return _rewrite(source, target, recovered)
 
 
-def _recover(data: bytes) -> _Recovered:
+def _recover(source: str) -> _Recovered:
     recovered = _Recovered()
-    try:
-        for record in StreamReader(
-            io.BytesIO(data), validate_crcs=True, record_size_limit=len(data)
-        ).records:
-            if isinstance(record, Header):
-                recovered.header = record
-            elif isinstance(record, Metadata) and record.name == SALVAGE_RECORD:
-                recovered.earlier_loss = record.metadata.get("end_lost") == "true"
-            elif isinstance(record, Schema | Channel | Message | Metadata):
-                recovered.records.append(record)
-            elif isinstance(record, Footer):
-                recovered.complete = True
-    except Exception as exc:  # the end a crash left: keep everything read before it
-        recovered.stopped_by = f"{type(exc).__name__}: {exc}"[:200]
+    for item in linear_records(source):
+        if isinstance(item, FileScan):
+            recovered.complete = item.complete
+            recovered.stopped_by = item.stopped_by
+            recovered.channels = {c.id: c for c in item.channels.values()}
+            recovered.undefined = item.undefined
+        elif isinstance(item, Header):
+            recovered.header = item
+        elif isinstance(item, Metadata) and item.name == SALVAGE_RECORD:
+            recovered.earlier_loss = item.metadata.get("end_lost") == "true"
+            recovered.earlier_damage = item.metadata.get("damage", "")
+        elif isinstance(item, Schema | Channel | Metadata):
+            recovered.records.append(item)
+        else:  # a chunk: its schemas and channels, then its messages
+            recovered.records.extend(item.schemas)
+            recovered.records.extend(item.channels)
+            recovered.records.extend(
+                Message(
+                    channel_id=channel,
+                    log_time=log_time,
+                    data=payload,
+                    publish_time=publish_time,
+                    sequence=sequence,
+                )
+                for channel, log_time, payload, sequence, publish_time in item.messages
+            )
     return recovered
 
 
@@ -117,6 +138,7 @@ def _rewrite(source: str, target: str, recovered: _Recovered) -> SalvageReport:
         writer.start(profile=header.profile, library=header.library)
         schema_ids: dict[int, int] = {}
         channels: dict[int, tuple[int, str]] = {}  # old id -> (new id, topic)
+        last: dict[int, tuple[int, bytes]] = {}  # channel -> its last message (time, data)
         for record in recovered.records:
             if isinstance(record, Schema) and record.id not in schema_ids:
                 schema_ids[record.id] = writer.register_schema(
@@ -130,12 +152,16 @@ def _rewrite(source: str, target: str, recovered: _Recovered) -> SalvageReport:
                     dict(record.metadata),
                 )
                 channels[record.id] = (new_id, record.topic)
-            elif isinstance(record, Message) and record.channel_id in channels:
+            elif isinstance(record, Message) and record.channel_id in recovered.undefined:
+                _define(writer, recovered, record.channel_id, channels)
+            if isinstance(record, Message) and record.channel_id in channels:
                 new_id, topic = channels[record.channel_id]
                 writer.add_message(
                     new_id, record.log_time, record.data, record.publish_time, record.sequence
                 )
-                counts[topic] = counts.get(topic, 0) + 1
+                if last.get(new_id) != (record.log_time, record.data):  # a copy counts once
+                    counts[topic] = counts.get(topic, 0) + 1
+                last[new_id] = (record.log_time, record.data)
                 times.append(record.log_time)
                 if topic == LEARNING_TOPIC:
                     comparisons.add(_comparison(record.data))
@@ -150,6 +176,7 @@ def _rewrite(source: str, target: str, recovered: _Recovered) -> SalvageReport:
             last_log_time_ns=max(times, default=None),
             end_lost=not recovered.complete or recovered.earlier_loss,
             stopped_by=recovered.stopped_by,
+            damage=recovered.damage or recovered.earlier_damage or None,
         )
         writer.add_metadata(
             SALVAGE_RECORD,
@@ -158,6 +185,7 @@ def _rewrite(source: str, target: str, recovered: _Recovered) -> SalvageReport:
                 "end_lost": "true" if report.end_lost else "false",
                 "last_log_time_ns": str(report.last_log_time_ns or 0),
                 "stopped_by": report.stopped_by,
+                "damage": report.damage or "",
                 "software": f"prefex {__version__}",
             },
         )
@@ -166,6 +194,23 @@ def _rewrite(source: str, target: str, recovered: _Recovered) -> SalvageReport:
         os.fsync(stream.fileno())
     os.replace(partial, target)
     return report
+
+
+def _define(
+    writer: Writer, recovered: _Recovered, channel_id: int, channels: dict[int, tuple[int, str]]
+) -> None:
+    """Register a channel whose Channel record was lost with its chunk, as the scan named it
+    from prefex's channel layout (with its schema from CHANNELS)."""
+    recovered.undefined.discard(channel_id)
+    channel = recovered.channels.get(channel_id)
+    spec = next((c for c in CHANNELS if channel is not None and c.topic == channel.topic), None)
+    if channel is None or spec is None:
+        return
+    schema_id = writer.register_schema(spec.schema_name, "jsonschema", orjson.dumps(spec.schema))
+    channels[channel_id] = (
+        writer.register_channel(channel.topic, "json", schema_id),
+        channel.topic,
+    )
 
 
 def _comparison(payload: bytes) -> int:

@@ -1,18 +1,25 @@
-"""Reading the records of an MCAP file, whole or cut short by a crash.
+"""Reading the records of an MCAP file: whole, cut short by a crash, or damaged.
 
-A cleanly closed file is read through its summary (mcap_summary.py: the footer, the chunk
-indexes, the statistics): only the chunks holding a wanted topic are read and decompressed (a
-chunk index lists the channels in its chunk), so a look at the events and learning records
-skips the telemetry chunks, and the message counts and times come from the summary's
-statistics. A file whose writer died has no usable summary (the footer is garbage or missing);
-it is scanned linearly with ``mcap``'s StreamReader, and the scan stops at the first record that
-fails to parse, decompress or match its CRC. Every chunk that was completely written before the
-crash is recovered; nothing after the first damage is trusted.
+One damaged chunk costs that chunk, never the file. Two ways in:
 
-Chunks are decoded here rather than with ``mcap.stream_reader.breakup_chunk``: messages of
-unwanted topics are skipped without building a record for each (per-sample plot channels are
-most of the messages but analysis does not need them). The mcap package is imported only for a
-file without a usable summary.
+* **Through the summary** (a finished file whose footer and summary are intact: the summary's
+  CRC is checked): the mcap library's indexed reader gives the chunk indexes, the channels
+  and the statistics; every chunk is read, decompressed and checked against its CRC, and only
+  the chunks holding a wanted topic are decoded (a look at the events and learning records
+  does not decode the telemetry). A chunk that fails is skipped and recorded as a
+  :class:`Damage`, with what its chunk index and message indexes say it held.
+* **Linearly** (no footer, a damaged summary: a crash, or damage at the end): the records are
+  read in file order, streaming (memory stays at about one chunk, whatever the file's size).
+  A record that does not parse, decompress or match its CRC is a :class:`Damage`, and the
+  scan resynchronises on the next chunk (see :func:`_next_chunk`). What runs past the end of
+  the file, with no chunk after it, is the end a crash left (``stopped_by``).
+
+Record bodies are parsed with the mcap library's record classes (``mcap.records``); the
+record framing (opcode and length) and the messages inside a chunk are read here. The
+library's StreamReader cannot go on after a bad record (it raises, and the position in the
+stream is then undefined), so the small resynchronising scanner below is prefex's own; and
+messages of unwanted topics are skipped without building a record for each (the per-sample
+plot channels are most of the messages and analysis never reads them).
 """
 
 from __future__ import annotations
@@ -20,36 +27,84 @@ from __future__ import annotations
 import io
 import struct
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
 
 import zstandard
-
-from ..errors import SessionFileError
-from .mcap_summary import (
-    MAGIC,
-    RECORD,
-    ChannelRecord,
-    Op,
-    SchemaRecord,
-    Summary,
-    channel_record,
-    chunk_record,
-    footer,
-    header_record,
-    metadata_record,
-    read_summary,
-    records,
-    schema_record,
-    string,
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    Chunk,
+    Footer,
+    Header,
+    MessageIndex,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    SummaryOffset,
 )
 
+from ..errors import SessionFileError
+
+MAGIC = b"\x89MCAP0\r\n"
+_RECORD = struct.Struct("<BQ")  # opcode, body length
 _MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
-_SUMMARY_OFFSET = struct.Struct("<BQBQQ")  # opcode, length, group opcode, start, length
+_FOOTER_SIZE = 1 + 8 + 20  # opcode, length, summary_start, summary_offset_start, summary_crc
 #: How much of a file's start :func:`leading_metadata` reads: prefex writes its Metadata record
 #: right after the header, within the first few hundred bytes.
 LEADING_BYTES = 65536
+#: No record prefex writes comes near this (a chunk is about 1 MB); a length beyond it is damage.
+MAX_RECORD_BYTES = 256 * 1024 * 1024
+#: A zstd chunk's compression field, 37 bytes into the record (opcode 1, length 8, start and
+#: end time 8 + 8, uncompressed size 8, CRC 4, then the string's u32 size and "zstd").
+_ZSTD_FIELD = b"\x04\x00\x00\x00zstd"
+_ZSTD_AT = 37
+#: A Data End record (opcode 0x0F, length 4): where a finished file's summary section begins.
+_DATA_END = b"\x0f\x04\x00\x00\x00\x00\x00\x00\x00"
+_WINDOW = 4 * 1024 * 1024  # bytes searched at a time when resynchronising
+_KNOWN = {int(op) for op in Opcode}
+#: The topics prefex writes each message of twice (the copy alone in the next chunk).
+_COPIED = frozenset({"/prefex/metadata", "/prefex/learning"})
+
+
+@dataclass(frozen=True)
+class SchemaRecord:
+    id: int
+    name: str
+    encoding: str
+    data: bytes
+
+
+@dataclass(frozen=True)
+class ChannelRecord:
+    id: int
+    schema_id: int
+    topic: str
+    message_encoding: str
+    metadata: dict[str, str]
+
+
+@dataclass
+class Damage:
+    """Bytes that could not be read (a chunk that failed its CRC, a record that did not parse),
+    and what is known of what they held."""
+
+    offset: int
+    length: int
+    what: str  # the error, one line
+    #: log times around the loss: the chunk index's span (summary), else the last message
+    #: before the damage and the first after it (linear scan; None at the file's ends)
+    start_ns: int | None = None
+    end_ns: int | None = None
+    #: channel id -> log times of its messages in the lost chunk (from the chunk's message
+    #: indexes); None when they could not be read
+    lost: dict[int, list[int]] | None = field(default=None, repr=False)
+    #: the bytes held a chunk (False: an index or a record outside the chunks, whose loss
+    #: costs nothing that is read)
+    chunk: bool = True
 
 
 @dataclass
@@ -58,7 +113,7 @@ class FileScan:
 
     path: str
     size_bytes: int
-    complete: bool = False  # the footer was reached: the writer finished the file
+    complete: bool = False  # the writer finished the file (its Data End or footer was found)
     library: str = ""
     profile: str = ""
     schemas: dict[int, SchemaRecord] = field(default_factory=dict)
@@ -68,7 +123,14 @@ class FileScan:
     messages: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)  # topic ->
     first_log_time_ns: int | None = None
     last_log_time_ns: int | None = None
-    stopped_by: str = ""  # why a linear scan stopped early (empty when it did not)
+    stopped_by: str = ""  # why a linear scan ended before the file's end (a crash)
+    damage: list[Damage] = field(default_factory=list)
+    #: channel ids with messages but no Channel record (its chunk was damaged), named from
+    #: prefex's channel layout
+    undefined: set[int] = field(default_factory=set)
+    #: channel id -> its last message (log time, payload) in the linear scan: a copy of it is
+    #: counted and kept once
+    last_message: dict[int, tuple[int, bytes]] = field(default_factory=dict, repr=False)
 
     def topic_counts(self) -> dict[str, int]:
         """Messages per topic, every channel listed (0 when none survived)."""
@@ -87,38 +149,30 @@ def scan_file(path: str | Path, topics: frozenset[str] | None = None) -> FileSca
     with _open(name) as handle:
         size = handle.seek(0, io.SEEK_END)
         scan = FileScan(path=name, size_bytes=size)
-        if _scan_summary(handle, scan, topics):
-            return scan
-        handle.seek(0)
-        data = _read(name, handle)
-    scan = FileScan(path=name, size_bytes=len(data))
-    _scan_linear(data, scan, topics)
+        try:
+            if _scan_summary(handle, scan, topics):
+                return scan
+            scan = FileScan(path=name, size_bytes=size)
+            _scan_linear(handle, scan, topics)
+        except OSError as exc:
+            raise SessionFileError(name, f"cannot be read: {exc.strerror}") from None
     return scan
+
+
+# -- identifying a file in a few small reads --------------------------------------------------
 
 
 def summary_metadata(path: str | Path, name: str) -> dict[str, str] | None:
     """The MCAP Metadata record ``name`` from a finished file's summary, without decompressing
     a chunk; None when the file has no usable summary (crashed, damaged, not MCAP).
 
-    Fast path: the footer's summary offset section points at the metadata index, which points
-    at the record (a few small reads: a folder of session files is identified in milliseconds,
-    where parsing each file's whole summary, a chunk index per half second, takes about 20 ms
-    a file). Any surprise falls back to the mcap reader."""
+    The footer's summary offsets point at the metadata index, which points at the record: a
+    few small reads, so a folder of session files is identified in milliseconds."""
     try:
         with open(path, "rb") as handle:
             return _indexed_metadata(handle, name)
-    except Exception:  # no summary offsets, or damage: the mcap reader decides
-        pass
-    try:
-        from mcap.reader import make_reader
-
-        with open(path, "rb") as handle:
-            for record in make_reader(handle).iter_metadata():
-                if record.name == name:
-                    return dict(record.metadata)
-    except Exception:  # no usable summary: the caller reads the file instead
+    except Exception:  # no footer, no summary offsets, or damage: the caller reads the file
         return None
-    return None
 
 
 def leading_metadata(path: str | Path, name: str) -> dict[str, str] | None:
@@ -133,15 +187,21 @@ def leading_metadata(path: str | Path, name: str) -> dict[str, str] | None:
         return None
     if not start.startswith(MAGIC):
         return None
+    position = len(MAGIC)
     try:
-        for opcode, body, end in records(start, len(MAGIC), len(start)):
-            if opcode == Op.METADATA:
-                found, values = metadata_record(memoryview(start)[:end], body)
-                if found == name:
-                    return values
-            elif opcode not in (Op.HEADER, Op.SCHEMA, Op.CHANNEL):
+        while position + _RECORD.size <= len(start):
+            opcode, length = _RECORD.unpack_from(start, position)
+            body = position + _RECORD.size
+            position = body + length
+            if position > len(start):
+                return None
+            if opcode == Opcode.METADATA:
+                record = _parse(Metadata, start[body:position])
+                if record.name == name:
+                    return dict(record.metadata)
+            elif opcode not in (Opcode.HEADER, Opcode.SCHEMA, Opcode.CHANNEL):
                 return None  # the data proper began without it
-    except (ValueError, struct.error, UnicodeDecodeError):
+    except ValueError:
         return None
     return None
 
@@ -149,38 +209,496 @@ def leading_metadata(path: str | Path, name: str) -> dict[str, str] | None:
 def _indexed_metadata(handle: BinaryIO, name: str) -> dict[str, str] | None:
     """Metadata record ``name`` through the footer, the summary offsets and the metadata index
     (MCAP specification: Footer, Summary Offset, Metadata Index, Metadata records)."""
-    _, offsets_start, _, footer_start = footer(handle)
-    if not offsets_start:
+    footer, footer_start = _footer(handle)
+    if not footer.summary_offset_start:
         raise ValueError("no summary offsets")
-    handle.seek(offsets_start)
-    offsets = handle.read(footer_start - offsets_start)
-    group: tuple[int, int] | None = None
-    for position in range(0, len(offsets), _SUMMARY_OFFSET.size):
-        record, _, group_opcode, start, size = _SUMMARY_OFFSET.unpack_from(offsets, position)
-        if record != Op.SUMMARY_OFFSET:
-            raise ValueError("not a summary offset")
-        if group_opcode == Op.METADATA_INDEX:
-            group = (start, size)
-    if group is None:
+    offsets = _records_between(handle, footer.summary_offset_start, footer_start)
+    groups = [
+        (r.group_start, r.group_length)
+        for r in offsets
+        if isinstance(r, SummaryOffset) and r.group_opcode == Opcode.METADATA_INDEX
+    ]
+    if not groups:
         return None  # the file has no metadata at all
-    handle.seek(group[0])
-    index = handle.read(group[1])
-    for opcode, body, _ in records(index, 0, len(index)):
-        if opcode != Op.METADATA_INDEX:
-            raise ValueError("not a metadata index")
-        (offset,) = struct.unpack_from("<Q", index, body)
-        label, _ = string(index, body + 16)
-        if label == name:
-            return _metadata_at(handle, offset)[1]
+    start, length = groups[0]
+    for index in _records_between(handle, start, start + length):
+        if isinstance(index, MetadataIndex) and index.name == name:
+            record = _record_at(handle, index.offset, Metadata)
+            return dict(record.metadata)
     return None
 
 
-def _metadata_at(handle: BinaryIO, offset: int) -> tuple[str, dict[str, str]]:
+# -- the summary path -----------------------------------------------------------------------
+
+
+def _footer(handle: BinaryIO) -> tuple[Footer, int]:
+    """A finished file's footer and where it starts; ValueError when there is none."""
+    size = handle.seek(0, io.SEEK_END)
+    if size < 2 * len(MAGIC) + _FOOTER_SIZE:
+        raise ValueError("too short for a footer")
+    start = size - _FOOTER_SIZE - len(MAGIC)
+    handle.seek(start)
+    tail = handle.read(_FOOTER_SIZE + len(MAGIC))
+    opcode, length = _RECORD.unpack_from(tail)
+    if tail[_FOOTER_SIZE:] != MAGIC or opcode != Opcode.FOOTER or length != 20:
+        raise ValueError("no footer")
+    return _parse(Footer, tail[_RECORD.size : _FOOTER_SIZE]), start
+
+
+def _summary(handle: BinaryIO) -> Any:
+    """The mcap library's Summary of a finished file whose summary passes its CRC; None when
+    the file has no summary. ValueError (or an mcap error) on any damage."""
+    from mcap.reader import SeekingReader
+
+    footer, footer_start = _footer(handle)
+    if not 0 < footer.summary_start <= footer_start:
+        return None
+    if footer.summary_crc:
+        handle.seek(footer.summary_start)
+        section = handle.read(footer_start - footer.summary_start)
+        handle.seek(footer_start)
+        computed = zlib.crc32(handle.read(_FOOTER_SIZE - 4), zlib.crc32(section))
+        if computed != footer.summary_crc:
+            raise ValueError("summary CRC mismatch")
+    handle.seek(0)
+    return SeekingReader(handle).get_summary()
+
+
+def _scan_summary(handle: BinaryIO, scan: FileScan, topics: frozenset[str] | None) -> bool:
+    """The indexed path; False when the file has no usable summary (then scan linearly)."""
+    try:
+        summary = _summary(handle)
+    except Exception:  # no footer, a damaged summary: the linear scan reads it
+        return False
+    if summary is None or summary.statistics is None or not summary.chunk_indexes:
+        return False
+    try:
+        header = _record_at(handle, len(MAGIC), Header)
+        scan.profile, scan.library = header.profile, header.library
+    except ValueError:
+        pass  # a damaged header costs its library string only
+    scan.schemas.update({i: _schema(s) for i, s in summary.schemas.items()})
+    scan.channels.update({i: _channel(c) for i, c in summary.channels.items()})
+    for index in summary.metadata_indexes:
+        try:
+            record = _record_at(handle, index.offset, Metadata)
+        except ValueError as exc:
+            scan.damage.append(
+                Damage(index.offset, index.length, f"metadata record: {exc}", chunk=False)
+            )
+            continue
+        scan.metadata[record.name] = dict(record.metadata)
+    wanted = {i: c.topic for i, c in scan.channels.items() if topics is None or c.topic in topics}
+    # the channels prefex writes copies on are decoded to count them once (they are small)
+    decoded = {i: c.topic for i, c in scan.channels.items() if c.topic in _COPIED} | wanted
+    kept: dict[str, list[tuple[int, bytes]]] = {}
+    decompressor = zstandard.ZstdDecompressor()
+    counts = dict(summary.statistics.channel_message_counts)
+    for index in summary.chunk_indexes:
+        try:
+            handle.seek(index.chunk_start_offset)
+            records = _chunk_data(handle.read(index.chunk_length), decompressor)
+            if index.message_index_offsets and not index.message_index_offsets.keys() & decoded:
+                continue  # checked, but none of the wanted topics in it: not decoded
+            content = _chunk_records(records, decoded.keys())
+        except (ValueError, zstandard.ZstdError) as exc:
+            lost = _message_indexes(handle, index.message_index_offsets)
+            for channel_id, times in (lost or {}).items():
+                counts[channel_id] = counts.get(channel_id, 0) - len(times)
+            scan.damage.append(
+                Damage(
+                    index.chunk_start_offset,
+                    index.chunk_length,
+                    f"chunk: {exc}",
+                    index.message_start_time,
+                    index.message_end_time,
+                    lost,
+                )
+            )
+            continue
+        for channel_id, log_time, payload, *_ in content.messages:
+            messages = kept.setdefault(decoded[channel_id], [])
+            if not messages or messages[-1] != (log_time, payload):  # a copy is kept once
+                messages.append((log_time, payload))
+    for channel_id, topic in decoded.items():  # what was read, copies once, damage not
+        counts[channel_id] = len(kept.get(topic, ()))
+    scan.messages = {topic: kept[topic] for topic in wanted.values() if topic in kept}
+    scan.counts = counts
+    if any(counts.values()):
+        scan.first_log_time_ns = summary.statistics.message_start_time
+        scan.last_log_time_ns = summary.statistics.message_end_time
+    scan.complete = True
+    return True
+
+
+def _message_indexes(handle: BinaryIO, offsets: dict[int, int]) -> dict[int, list[int]] | None:
+    """The log times of each channel's messages in a chunk, from its Message Index records
+    (they follow the chunk and carry no CRC: they say what was lost, nothing is read from
+    them); None when they do not parse."""
+    lost: dict[int, list[int]] = {}
+    try:
+        for channel_id, offset in offsets.items():
+            index = _record_at(handle, offset, MessageIndex)
+            if index.channel_id != channel_id:
+                return None
+            lost[channel_id] = [time for time, _ in index.records]
+    except ValueError:
+        return None
+    return lost
+
+
+# -- the linear path ------------------------------------------------------------------------
+
+
+def _scan_linear(handle: BinaryIO, scan: FileScan, topics: frozenset[str] | None) -> None:
+    """Every record in file order; damage skipped to the next chunk, the end a crash left."""
+    decompressor = zstandard.ZstdDecompressor()
+    found_end = False
+    for item in _linear_records(handle, scan.size_bytes, decompressor, scan):
+        if isinstance(item, _ChunkContent):
+            _merge(item, scan, topics)
+        elif isinstance(item, Header):
+            scan.library, scan.profile = item.library, item.profile
+        elif isinstance(item, Schema):
+            scan.schemas.setdefault(item.id, _schema(item))
+        elif isinstance(item, Channel):
+            scan.channels.setdefault(item.id, _channel(item))
+        elif isinstance(item, Metadata):
+            scan.metadata.setdefault(item.name, dict(item.metadata))
+        elif item is _END:
+            found_end = True
+    _name_undefined(scan, topics)
+    scan.complete = found_end and not scan.stopped_by and _ends_with_magic(handle, scan.size_bytes)
+
+
+_END = object()  # the Data End or the Footer: the writer finished the file
+
+
+def _linear_records(
+    handle: BinaryIO, size: int, decompressor: zstandard.ZstdDecompressor, scan: FileScan
+) -> Iterator[Any]:
+    """The records of the file in order (a chunk as its _ChunkContent, every message kept),
+    recording damage in ``scan.damage`` and the end a crash left in ``scan.stopped_by``."""
+    position = len(MAGIC)
+    last_time: int | None = None
+    open_damage: Damage | None = None
+    after_end = False  # in the summary section: damage there costs nothing that is read
+    while position < size:
+        handle.seek(position)
+        head = handle.read(_RECORD.size)
+        error = ""
+        if len(head) < _RECORD.size:
+            scan.stopped_by = f"the file ends inside a record header at byte {position}"
+            break
+        opcode, length = _RECORD.unpack(head)
+        end = position + _RECORD.size + length
+        item: Any = None
+        if opcode not in _KNOWN or length > MAX_RECORD_BYTES:
+            error = f"no record at byte {position} (opcode 0x{opcode:02x}, length {length})"
+        elif end > size:
+            error = f"the file ends inside a record at byte {position}"
+        else:
+            body = handle.read(length)
+            try:
+                item = _linear_item(opcode, body, decompressor)
+            except (ValueError, zstandard.ZstdError) as exc:
+                error = f"{Opcode(opcode).name.lower()} at byte {position}: {exc}"
+        if error and after_end:
+            break  # the summary's copies of the channels were read as far as they go
+        if error:
+            following = _next_chunk(handle, position + 1, size)
+            if following is None:
+                if end > size or opcode not in _KNOWN:
+                    scan.stopped_by = error  # the end a crash left
+                else:
+                    scan.damage.append(Damage(position, size - position, error, last_time))
+                break
+            open_damage = Damage(position, following - position, error, last_time)
+            open_damage.chunk = opcode == Opcode.CHUNK or _holds_chunk(handle, position, following)
+            scan.damage.append(open_damage)
+            position = following
+            continue
+        position = end
+        if isinstance(item, _ChunkContent) and item.messages:
+            times = [m[1] for m in item.messages]
+            if open_damage is not None:
+                open_damage.end_ns = min(times)
+                open_damage = None
+            last_time = max(times) if last_time is None else max(last_time, max(times))
+        if item is _END:
+            yield item
+            if opcode == Opcode.FOOTER:
+                return
+            after_end = True
+            continue
+        if item is not None:
+            yield item
+
+
+def _ends_with_magic(handle: BinaryIO, size: int) -> bool:
+    """Whether the writer finished the file: its Data End or footer was read (the caller) and
+    it ends with the magic, one flipped bit allowed (a file cut short ends otherwise)."""
+    if size < 2 * len(MAGIC):
+        return False
+    handle.seek(size - len(MAGIC))
+    tail = handle.read(len(MAGIC))
+    return bin(int.from_bytes(tail) ^ int.from_bytes(MAGIC)).count("1") <= 1
+
+
+def _linear_item(opcode: int, body: bytes, decompressor: zstandard.ZstdDecompressor) -> Any:
+    """One record's parsed body; None for the kinds prefex does not read (indexes,
+    statistics, attachments); ValueError when it is damaged."""
+    if opcode == Opcode.CHUNK:
+        return _chunk_records(_chunk_data(_RECORD.pack(opcode, len(body)) + body, decompressor))
+    kinds: dict[int, Any] = {
+        Opcode.HEADER: Header,
+        Opcode.SCHEMA: Schema,
+        Opcode.CHANNEL: Channel,
+        Opcode.METADATA: Metadata,
+    }
+    if opcode in kinds:
+        return _parse(kinds[opcode], body)
+    if opcode in (Opcode.DATA_END, Opcode.FOOTER):
+        return _END
+    return None
+
+
+def _next_chunk(handle: BinaryIO, start: int, size: int) -> int | None:
+    """The offset of the next record after ``start`` that frames a zstd chunk (opcode, length
+    and records length agree: prefex writes zstd chunks only), or of the Data End record; None
+    when there is none. A candidate is then read like any record: one whose CRC fails is
+    damage too, and the search goes on after it. Streams through the file a window at a
+    time, so megabytes of zeros cost a read, not memory."""
+    position = start
+    overlap = _ZSTD_AT + len(_ZSTD_FIELD) + 12
+    while position < size:
+        handle.seek(position)
+        window = handle.read(_WINDOW + overlap)
+        if not window:
+            return None
+        found = _candidate(window, position, size)
+        if found is not None:
+            return found
+        position += _WINDOW
+    return None
+
+
+def _holds_chunk(handle: BinaryIO, start: int, end: int) -> bool:
+    """Whether damaged bytes held (part of) a zstd chunk: its compression field is in them.
+    A record outside the chunks whose length was damaged (a message index) holds none."""
+    position = start
+    while position < end:
+        handle.seek(position)
+        if _ZSTD_FIELD in handle.read(min(end - position, _WINDOW + len(_ZSTD_FIELD))):
+            return True
+        position += _WINDOW
+    return False
+
+
+def _candidate(window: bytes, base: int, size: int) -> int | None:
+    best: int | None = None
+    at = window.find(_DATA_END)
+    while at >= 0 and best is None:
+        follows = at + len(_DATA_END) + 4  # its data section CRC, then a summary record
+        if follows < len(window) and window[follows] in _KNOWN:
+            best = base + at
+        at = window.find(_DATA_END, at + 1)
+    at = window.find(_ZSTD_FIELD, _ZSTD_AT)
+    while at >= 0:
+        record = at - _ZSTD_AT
+        if best is not None and base + record > best:
+            break
+        if record + _ZSTD_AT + len(_ZSTD_FIELD) + 8 <= len(window):
+            opcode, length = _RECORD.unpack_from(window, record)
+            (records_length,) = struct.unpack_from("<Q", window, at + len(_ZSTD_FIELD))
+            end = base + record + _RECORD.size + length
+            if opcode == Opcode.CHUNK and length == 44 + records_length and end <= size:
+                return base + record
+        at = window.find(_ZSTD_FIELD, at + 1)
+    return best
+
+
+# -- records and chunks ---------------------------------------------------------------------
+
+
+def _parse(kind: Any, body: bytes) -> Any:
+    """A record body parsed by the mcap library's record class; ValueError when the body is not
+    exactly one such record (a damaged length inside it, a string that is not UTF-8)."""
+    stream = ReadDataStream(io.BytesIO(body))
+    try:
+        record = kind.read(stream)
+    except Exception as exc:  # EndOfFile, struct.error, UnicodeDecodeError: damage
+        raise ValueError(f"does not parse ({type(exc).__name__})") from None
+    if stream.count != len(body):
+        raise ValueError("its fields do not fill its length")
+    return record
+
+
+def _record_at(handle: BinaryIO, offset: int, kind: Any) -> Any:
+    """The record of ``kind`` at ``offset``; ValueError when another is there, or damage."""
     handle.seek(offset)
-    opcode, size = RECORD.unpack(handle.read(RECORD.size))
-    if opcode != Op.METADATA:
-        raise ValueError("not a metadata record")
-    return metadata_record(handle.read(size), 0)
+    head = handle.read(_RECORD.size)
+    if len(head) < _RECORD.size:
+        raise ValueError("past the end of the file")
+    opcode, length = _RECORD.unpack(head)
+    expected = {
+        Header: Opcode.HEADER,
+        Metadata: Opcode.METADATA,
+        MessageIndex: Opcode.MESSAGE_INDEX,
+    }[kind]
+    if opcode != expected or length > MAX_RECORD_BYTES:
+        raise ValueError(f"not a {kind.__name__} record")
+    return _parse(kind, handle.read(length))
+
+
+def _records_between(handle: BinaryIO, start: int, end: int) -> list[Any]:
+    """The Summary Offset and Metadata Index records of ``[start, end)`` of a summary, parsed
+    by the mcap library; ValueError when one runs past ``end``."""
+    kinds = {Opcode.SUMMARY_OFFSET: SummaryOffset, Opcode.METADATA_INDEX: MetadataIndex}
+    handle.seek(start)
+    section = handle.read(end - start)
+    found, position = [], 0
+    while position < len(section):
+        if position + _RECORD.size > len(section):
+            raise ValueError("a record header runs past its section")
+        opcode, length = _RECORD.unpack_from(section, position)
+        body = position + _RECORD.size
+        position = body + length
+        if position > len(section):
+            raise ValueError("a record runs past its section")
+        if opcode in kinds:
+            found.append(_parse(kinds[opcode], section[body:position]))
+    return found
+
+
+def _chunk_data(record: bytes, decompressor: zstandard.ZstdDecompressor) -> bytes:
+    """A Chunk record's records, decompressed and checked; ValueError on any damage."""
+    opcode, length = _RECORD.unpack_from(record)
+    if opcode != Opcode.CHUNK or _RECORD.size + length != len(record):
+        raise ValueError("no chunk there")
+    chunk = _parse(Chunk, record[_RECORD.size :])
+    if chunk.compression == "zstd":
+        records = decompressor.decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == "":
+        records = chunk.data
+    else:
+        raise ValueError(f"unsupported chunk compression {chunk.compression!r}")
+    if len(records) != chunk.uncompressed_size:
+        raise ValueError("its size does not match its header")
+    if chunk.uncompressed_crc and zlib.crc32(records) != chunk.uncompressed_crc:
+        raise ValueError("CRC mismatch")
+    return bytes(records)
+
+
+@dataclass
+class _ChunkContent:
+    schemas: list[Schema] = field(default_factory=list)
+    channels: list[Channel] = field(default_factory=list)
+    #: (channel, log time, payload, sequence, publish time)
+    messages: list[tuple[int, int, bytes, int, int]] = field(default_factory=list)
+
+
+def _chunk_records(records: bytes, keep: Any = None) -> _ChunkContent:
+    """The schema, channel and message records inside a chunk's decompressed bytes; only the
+    messages of the channel ids in ``keep`` (a set, or None for all)."""
+    content = _ChunkContent()
+    position, end = 0, len(records)
+    unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
+    append = content.messages.append
+    while position < end:
+        if position + _RECORD.size > end:
+            raise ValueError("a record header runs past the end of its chunk")
+        opcode, length = unpack_record(records, position)
+        body = position + 9
+        position = body + length
+        if position > end:
+            raise ValueError("a record runs past the end of its chunk")
+        if opcode == Opcode.MESSAGE:
+            channel_id, sequence, log_time, publish_time = unpack_message(records, body)
+            if keep is None or channel_id in keep:
+                append(
+                    (channel_id, log_time, records[body + 22 : position], sequence, publish_time)
+                )
+        elif opcode == Opcode.SCHEMA:
+            content.schemas.append(_parse(Schema, records[body:position]))
+        elif opcode == Opcode.CHANNEL:
+            content.channels.append(_parse(Channel, records[body:position]))
+    return content
+
+
+def _merge(content: _ChunkContent, scan: FileScan, topics: frozenset[str] | None) -> None:
+    for schema in content.schemas:
+        scan.schemas.setdefault(schema.id, _schema(schema))
+    for channel in content.channels:
+        scan.channels.setdefault(channel.id, _channel(channel))
+    counts, messages, previous = scan.counts, scan.messages, scan.last_message
+    for channel_id, log_time, payload, *_ in content.messages:
+        if previous.get(channel_id) == (log_time, payload):
+            continue  # the copy of the message before it (the metadata, a learning record)
+        previous[channel_id] = (log_time, payload)
+        counts[channel_id] = counts.get(channel_id, 0) + 1
+        known = scan.channels.get(channel_id)
+        if known is None:  # its Channel record was lost: kept by id, for the reader to name
+            messages.setdefault(f"#{channel_id}", []).append((log_time, payload))
+        elif topics is None or known.topic in topics:
+            messages.setdefault(known.topic, []).append((log_time, payload))
+    if content.messages:
+        times = [m[1] for m in content.messages]
+        low, high = min(times), max(times)
+        first, last = scan.first_log_time_ns, scan.last_log_time_ns
+        scan.first_log_time_ns = low if first is None else min(first, low)
+        scan.last_log_time_ns = high if last is None else max(last, high)
+
+
+def _name_undefined(scan: FileScan, topics: frozenset[str] | None) -> None:
+    """Name the channels whose Channel record was lost with its chunk (a crashed file has them
+    only in its first chunk): prefex registers CHANNELS in order, and the mcap writer numbers
+    schemas and channels from 1, so channel ``k`` is ``CHANNELS[k - 1]`` (format 1)."""
+    from .channels import CHANNELS
+
+    scan.undefined = {c for c in scan.counts if c not in scan.channels}
+    for channel_id in sorted(scan.undefined):
+        if not 1 <= channel_id <= len(CHANNELS):
+            continue
+        spec = CHANNELS[channel_id - 1]
+        scan.channels[channel_id] = ChannelRecord(channel_id, channel_id, spec.topic, "json", {})
+    for key in [k for k in scan.messages if k.startswith("#")]:
+        kept = scan.messages.pop(key)
+        channel = scan.channels.get(int(key[1:]))
+        if channel is not None and (topics is None or channel.topic in topics):
+            merged = kept + scan.messages.get(channel.topic, [])
+            merged.sort(key=lambda message: message[0])  # stable: file order at equal times
+            scan.messages[channel.topic] = merged
+
+
+def _schema(record: Any) -> SchemaRecord:
+    return SchemaRecord(record.id, record.name, record.encoding, bytes(record.data))
+
+
+def _channel(record: Any) -> ChannelRecord:
+    return ChannelRecord(
+        record.id, record.schema_id, record.topic, record.message_encoding, dict(record.metadata)
+    )
+
+
+def linear_records(path: str | Path) -> Iterator[Any]:
+    """Salvage's view: the mcap Header, Schema, Channel and Metadata records and each chunk's
+    messages (as ``(channel, log time, payload, sequence, publish time)`` tuples in a
+    ``_ChunkContent``) in file order, damaged records skipped; the last item is the FileScan
+    that tells what was damaged and where the file ended."""
+    name = str(path)
+    decompressor = zstandard.ZstdDecompressor()
+    with _open(name) as handle:
+        size = handle.seek(0, io.SEEK_END)
+        scan = FileScan(path=name, size_bytes=size)
+        found_end = False
+        for item in _linear_records(handle, size, decompressor, scan):
+            if item is _END:
+                found_end = True
+            else:
+                yield item
+        scan.complete = found_end and not scan.stopped_by and _ends_with_magic(handle, size)
+        yield scan
 
 
 def _open(path: str) -> BinaryIO:
@@ -203,201 +721,3 @@ def _open(path: str) -> BinaryIO:
             path, "not an MCAP file (it does not start with the MCAP magic bytes)"
         )
     return handle
-
-
-def _read(path: str, handle: BinaryIO) -> bytes:
-    try:
-        return handle.read()
-    except OSError as exc:
-        raise SessionFileError(path, f"cannot be read: {exc.strerror}") from None
-
-
-def _scan_summary(handle: BinaryIO, scan: FileScan, topics: frozenset[str] | None) -> bool:
-    """The fast path; False when the file has no usable summary (then scan linearly)."""
-    try:
-        summary = read_summary(handle)
-        if summary is None or summary.statistics is None or not summary.chunks:
-            return False
-        scan.profile, scan.library = _header(handle)
-        scan.schemas.update(summary.schemas)
-        scan.channels.update(summary.channels)
-        for _, offset in summary.metadata_offsets:
-            name, values = _metadata_at(handle, offset)
-            scan.metadata[name] = values
-        _read_chunks(handle, summary, scan, topics)
-    except Exception:  # any damage: fall back to the linear scan, which trusts nothing
-        return False
-    scan.complete = True
-    return True
-
-
-def _header(handle: BinaryIO) -> tuple[str, str]:
-    handle.seek(len(MAGIC))
-    opcode, size = RECORD.unpack(handle.read(RECORD.size))
-    if opcode != Op.HEADER:
-        raise ValueError("the file does not start with a header")
-    return header_record(handle.read(size), 0)
-
-
-def _read_chunks(
-    handle: BinaryIO, summary: Summary, scan: FileScan, topics: frozenset[str] | None
-) -> None:
-    """The wanted topics' messages from the chunks that hold them; the counts and times of
-    every channel from the summary's statistics."""
-    wanted = {
-        channel_id: channel.topic
-        for channel_id, channel in summary.channels.items()
-        if topics is None or channel.topic in topics
-    }
-    decompressor = zstandard.ZstdDecompressor()
-    for index in summary.chunks:
-        if topics is not None and index.channels and not index.channels & wanted.keys():
-            continue  # none of the wanted topics in it: not read
-        handle.seek(index.chunk_start_offset)
-        data = handle.read(index.chunk_length)
-        opcode, length = RECORD.unpack_from(data)
-        if opcode != Op.CHUNK or RECORD.size + length != len(data):
-            raise ValueError("a chunk index points at no chunk")
-        chunk = chunk_record(data, RECORD.size, len(data))
-        content = _decompressed(
-            chunk.compression,
-            chunk.records,
-            chunk.uncompressed_size,
-            chunk.uncompressed_crc,
-            decompressor,
-        )
-        for channel_id, log_time, payload in _chunk_records(content, wanted.keys()).messages:
-            scan.messages.setdefault(wanted[channel_id], []).append((log_time, payload))
-    statistics = summary.statistics
-    assert statistics is not None  # checked by the caller
-    scan.counts = dict(statistics.channel_message_counts)
-    if scan.counts:
-        scan.first_log_time_ns = statistics.message_start_time
-        scan.last_log_time_ns = statistics.message_end_time
-
-
-def _scan_linear(data: bytes, scan: FileScan, topics: frozenset[str] | None) -> None:
-    """Every record in order until the footer, or until the first that fails."""
-    from mcap.records import Channel, Chunk, Footer, Header, Metadata, Schema
-    from mcap.stream_reader import StreamReader
-
-    reader = StreamReader(
-        io.BytesIO(data), emit_chunks=True, validate_crcs=True, record_size_limit=len(data)
-    )
-    found_footer = False
-    decompressor = zstandard.ZstdDecompressor()
-    try:
-        for record in reader.records:
-            if isinstance(record, Chunk):
-                content = _decompressed(
-                    record.compression,
-                    record.data,
-                    record.uncompressed_size,
-                    record.uncompressed_crc,
-                    decompressor,
-                )
-                _merge(_chunk_records(content, None), scan, topics)
-            elif isinstance(record, Header):
-                scan.library, scan.profile = record.library, record.profile
-            elif isinstance(record, Schema):
-                scan.schemas[record.id] = _schema(record)
-            elif isinstance(record, Channel):
-                scan.channels[record.id] = _channel(record)
-            elif isinstance(record, Metadata):
-                scan.metadata[record.name] = dict(record.metadata)
-            elif isinstance(record, Footer):
-                found_footer = True
-    except Exception as exc:  # the end of what a crash left: stop, keep what came before
-        scan.stopped_by = f"{type(exc).__name__}: {exc}"[:200]
-    # complete means what the writer finished: the footer and the closing magic both present
-    scan.complete = found_footer and data.endswith(MAGIC) and not scan.stopped_by
-
-
-def _schema(record: Any) -> SchemaRecord:
-    return SchemaRecord(record.id, record.name, record.encoding, bytes(record.data))
-
-
-def _channel(record: Any) -> ChannelRecord:
-    return ChannelRecord(
-        record.id, record.schema_id, record.topic, record.message_encoding, dict(record.metadata)
-    )
-
-
-def _decompressed(
-    compression: str,
-    data: bytes | memoryview,
-    uncompressed_size: int,
-    crc: int,
-    decompressor: zstandard.ZstdDecompressor,
-) -> bytes:
-    """A chunk's records; raises on damage before anything is taken from it."""
-    if compression == "zstd":
-        records = decompressor.decompress(data, max_output_size=uncompressed_size)
-    elif compression == "":
-        records = bytes(data)
-    else:
-        raise ValueError(f"unsupported chunk compression {compression!r}")
-    if len(records) != uncompressed_size:
-        raise ValueError("chunk size does not match its header")
-    if crc and zlib.crc32(records) != crc:
-        raise ValueError("chunk CRC mismatch")
-    return records
-
-
-@dataclass
-class _ChunkContent:
-    schemas: list[SchemaRecord] = field(default_factory=list)
-    channels: list[ChannelRecord] = field(default_factory=list)
-    messages: list[tuple[int, int, bytes]] = field(default_factory=list)  # (channel, time, data)
-
-
-def _chunk_records(records: bytes, keep: Any) -> _ChunkContent:
-    """The schema, channel and message records inside a chunk's decompressed bytes; only the
-    messages of the channel ids in ``keep`` (a set, or None for all)."""
-    content = _ChunkContent()
-    view = memoryview(records)  # schema and channel records parsed within their bounds
-    position, end = 0, len(records)
-    unpack_record, unpack_message = RECORD.unpack_from, _MESSAGE.unpack_from
-    append = content.messages.append
-    while position < end:
-        opcode, length = unpack_record(records, position)
-        body = position + 9
-        position = body + length
-        if position > end:
-            raise ValueError("a record runs past the end of its chunk")
-        if opcode == Op.MESSAGE:
-            channel_id, _, log_time, _ = unpack_message(records, body)
-            if keep is None or channel_id in keep:
-                append((channel_id, log_time, records[body + 22 : position]))
-        elif opcode == Op.SCHEMA:
-            content.schemas.append(schema_record(view[:position], body))
-        elif opcode == Op.CHANNEL:
-            content.channels.append(channel_record(view[:position], body))
-    return content
-
-
-def _merge(content: _ChunkContent, scan: FileScan, topics: frozenset[str] | None) -> None:
-    for schema in content.schemas:
-        scan.schemas[schema.id] = schema
-    for channel in content.channels:
-        scan.channels[channel.id] = channel
-    wanted = {
-        channel_id: channel.topic
-        for channel_id, channel in scan.channels.items()
-        if topics is None or channel.topic in topics
-    }
-    unknown = {channel_id for channel_id, _, _ in content.messages} - scan.channels.keys()
-    if unknown:
-        raise ValueError(f"messages on channel {min(unknown)}, which was never defined")
-    counts, messages = scan.counts, scan.messages
-    for channel_id, log_time, payload in content.messages:
-        counts[channel_id] = counts.get(channel_id, 0) + 1
-        topic = wanted.get(channel_id)
-        if topic is not None:
-            messages.setdefault(topic, []).append((log_time, payload))
-    if content.messages:
-        times = [log_time for _, log_time, _ in content.messages]
-        low, high = min(times), max(times)
-        first, last = scan.first_log_time_ns, scan.last_log_time_ns
-        scan.first_log_time_ns = low if first is None else min(first, low)
-        scan.last_log_time_ns = high if last is None else max(last, high)

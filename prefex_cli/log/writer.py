@@ -6,6 +6,15 @@ record (then fsync'ed: an answer survives a power cut), and whenever ``flush_int
 time (``monotonic``) has passed since the last flush, checked on every write. A kill -9 loses at
 most the last interval of telemetry; the reader and salvage recover every completed chunk.
 
+Damage: the metadata message and every learning record are written twice, the copy alone in
+the chunk right after the original's (docs/session-format.md section 7). Any one chunk can be
+lost to a flipped bit and every answer survives; the readers skip a damaged chunk and go on.
+Why copies rather than "each record carries the answers so far": a copy is the whole record
+(the belief, the stop decision a resume reads), needs no new field and no new reading code (a
+reader keeps the latest record per comparison, and the copy is identical), older prefex reads
+such files unchanged, and the last answer is protected as well as the others. It costs about
+1 % of a session file (12 records of a few KB compressed).
+
 Write failures: the first OSError (a full disk, a file-size limit, an I/O error) raises one
 :class:`~prefex_cli.errors.SessionWriteError` naming the file; from then on the writer is
 *failed*: every further write is dropped silently (so the session's way out, which turns
@@ -112,9 +121,11 @@ class SessionWriter:
                     spec.topic, "json", schema_id
                 )
             payload = encode_json(self.metadata.to_json(), "the metadata")
-            self._add(METADATA_TOPIC, [(self.metadata.origin_ns or time.time_ns(), payload)])
+            first = [(self.metadata.origin_ns or time.time_ns(), payload)]
+            self._add(METADATA_TOPIC, first)
             self._writer.add_metadata(METADATA_RECORD, metadata_record(self.metadata))
         self.flush()
+        self._add_copy(METADATA_TOPIC, first)
 
     @classmethod
     def create(
@@ -155,8 +166,10 @@ class SessionWriter:
     def learning(self, record: LearningRecord, time_ns: int) -> None:
         """The belief after an answer; flushed and fsync'ed before returning."""
         what = f"the learning record of comparison {record.comparison}"
-        self._add_checked(LEARNING_TOPIC, [(int(time_ns), encode_json(record.to_json(), what))])
-        self.flush(sync=True)
+        message = [(int(time_ns), encode_json(record.to_json(), what))]
+        self._add_checked(LEARNING_TOPIC, message)
+        self.flush()
+        self._add_copy(LEARNING_TOPIC, message, sync=True)
         self.learning_records += 1
 
     def telemetry(self, block: TelemetryBlock, clock_offset_ns: int) -> None:
@@ -233,6 +246,16 @@ class SessionWriter:
             and self._monotonic() - self._last_flush_s >= self._flush_interval_s
         ):
             self.flush()
+
+    def _add_copy(self, topic: str, messages: list[Message], sync: bool = False) -> None:
+        """The same messages again, alone in the next chunk (flushed): one damaged chunk never
+        costs the metadata or an answer. The copy has the original's log time, so a reader
+        keeps one (the latest per comparison of identical records is either)."""
+        self._add_checked(topic, messages)
+        with self._writing():
+            self._writer.flush()
+            if sync:
+                _fsync(self._stream)
 
     def _add_checked(self, topic: str, messages: Iterable[Message]) -> None:
         self._check_open()

@@ -345,6 +345,9 @@ class SessionRecords:
     #: The last log time of any message in the file (telemetry included, even when it was not
     #: read), None for an empty file.
     last_log_time_ns: int | None = None
+    #: What damage in the file cost, one line ("1 chunk damaged: 0.9 s of telemetry, no answer
+    #: lost"), None for an undamaged file (log/damage.py).
+    damage: str | None = None
 
     @property
     def kind(self) -> SessionKind:

@@ -83,9 +83,11 @@ def test_salvage_rewrites_a_cut_file_into_a_finished_one(
         summary = make_reader(stream).get_summary()
     assert summary is not None and summary.statistics is not None
     assert report.messages == {topic: count for topic, count in inspect_file(out).channels if count}
-    assert sum(report.messages.values()) == summary.statistics.message_count
+    # the file holds a copy of the metadata and of each learning record; each counts once
+    once = summary.statistics.message_count - (1 + 2)
+    assert sum(report.messages.values()) == once
     assert report.summary() == (
-        f"Recovered {summary.statistics.message_count} messages ({report.duration_s:.1f} s, "
+        f"Recovered {once} messages ({report.duration_s:.1f} s, "
         f"2 answered comparisons) from {cut} into {out}; its end was lost (the writer did "
         "not finish)"
     )

@@ -252,9 +252,10 @@ def test_inspect_names_the_segments_as_the_file_was_named(
 
 def test_inspect_of_a_resumed_segment_reads_its_chain_without_numpy(tmp_path: Path) -> None:
     """A real ``prefex inspect`` of the middle segment: the chain's other segments are read as
-    records, so the process imports no numpy (nor rich, nor the mcap package)."""
+    records, so the process imports no numpy (nor rich). The mcap package parses the records
+    (one MCAP parser: the reader uses its record classes)."""
     paths = _three(tmp_path)
     modules = imported_modules("inspect", str(paths[1]))
     assert {"prefex_cli.log.chain", "prefex_cli.log.reader"} <= modules
-    for heavy in ("numpy", "rich", "mcap", "prefex_cli.log.blocks", "prefex_cli.log.join"):
+    for heavy in ("numpy", "rich", "prefex_cli.log.blocks", "prefex_cli.log.join"):
         assert heavy not in modules, heavy

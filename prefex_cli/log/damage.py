@@ -68,10 +68,11 @@ def _telemetry(chunks: list[Damage], ids: dict[str, int]) -> str:
     for damage in chunks:
         if damage.lost is not None and not damage.lost.keys() & data_ids:
             continue  # the chunk held no telemetry or motion capture
-        if damage.start_ns is None or damage.end_ns is None:
+        if damage.end_ns is None:
             open_end = True
             continue
-        seconds += max(0, damage.end_ns - damage.start_ns) / 1e9
+        if damage.start_ns is not None:  # None: the file's first chunk, the metadata alone
+            seconds += max(0, damage.end_ns - damage.start_ns) / 1e9
     if open_end:
         return (
             f"{seconds:.1f} s of telemetry and the telemetry after it to the end of the file"

@@ -132,11 +132,13 @@ def _collector_paused() -> Iterator[None]:
 
 
 def session_metadata(scan: FileScan) -> SessionMetadata:
-    """The metadata message, after checking that this prefex can read the file's format."""
+    """The metadata message, after checking that this prefex can read the file's format: by the
+    message's format_version (its chunk passed its CRC), else by the MCAP Metadata record's
+    (which has no CRC: one flipped bit there must not refuse a readable file)."""
     record = scan.metadata.get(METADATA_RECORD)
-    if record is not None:
-        _check_version(scan.path, record.get("format_version"))
     messages = scan.messages.get(METADATA_TOPIC, [])
+    if record is not None and not messages:
+        _check_version(scan.path, record.get("format_version"))
     if not messages:
         if not scan.complete and not scan.channels:
             raise SessionFileError(

@@ -23,7 +23,7 @@ from .. import __version__
 from ..errors import SessionFileError
 from .channels import CHANNELS, LEARNING_TOPIC, SALVAGE_RECORD
 from .reader import read_records
-from .scan import FileScan, linear_records
+from .scan import FileScan, layout_channel, linear_records
 
 
 @dataclass(frozen=True)
@@ -71,10 +71,8 @@ class _Recovered:
     earlier_loss: bool = False  # the source is itself a salvage whose end was lost
     earlier_damage: str = ""  # the source is a salvage of a damaged file: what that cost
     damage: str | None = None
-    #: every channel the scan knows (some named from prefex's layout when their Channel
-    #: record was lost with its chunk), and those it had to name so
+    #: the channels whose Channel record was lost with its chunk, named from prefex's layout
     channels: dict[int, Any] = field(default_factory=dict)
-    undefined: set[int] = field(default_factory=set)
 
 
 def salvage(path: str | Path, out_path: str | Path, *, overwrite: bool = False) -> SalvageReport:
@@ -102,8 +100,6 @@ def _recover(source: str) -> _Recovered:
         if isinstance(item, FileScan):
             recovered.complete = item.complete
             recovered.stopped_by = item.stopped_by
-            recovered.channels = {c.id: c for c in item.channels.values()}
-            recovered.undefined = item.undefined
         elif isinstance(item, Header):
             recovered.header = item
         elif isinstance(item, Metadata) and item.name == SALVAGE_RECORD:
@@ -124,6 +120,12 @@ def _recover(source: str) -> _Recovered:
                 )
                 for channel, log_time, payload, sequence, publish_time in item.messages
             )
+    defined = {r.id for r in recovered.records if isinstance(r, Channel)}
+    used = {r.channel_id for r in recovered.records if isinstance(r, Message)}
+    for channel_id in used - defined:  # its Channel record was lost with its chunk
+        channel = layout_channel(channel_id)
+        if channel is not None:
+            recovered.channels[channel_id] = channel
     return recovered
 
 
@@ -136,24 +138,9 @@ def _rewrite(source: str, target: str, recovered: _Recovered) -> SalvageReport:
         writer = Writer(stream, compression=CompressionType.ZSTD)
         header = recovered.header or Header(profile="", library="")
         writer.start(profile=header.profile, library=header.library)
-        schema_ids: dict[int, int] = {}
-        channels: dict[int, tuple[int, str]] = {}  # old id -> (new id, topic)
+        channels = _register(writer, recovered)  # old id -> (new id, topic)
         last: dict[int, tuple[int, bytes]] = {}  # channel -> its last message (time, data)
         for record in recovered.records:
-            if isinstance(record, Schema) and record.id not in schema_ids:
-                schema_ids[record.id] = writer.register_schema(
-                    record.name, record.encoding, record.data
-                )
-            elif isinstance(record, Channel) and record.id not in channels:
-                new_id = writer.register_channel(
-                    record.topic,
-                    record.message_encoding,
-                    schema_ids.get(record.schema_id, 0),
-                    dict(record.metadata),
-                )
-                channels[record.id] = (new_id, record.topic)
-            elif isinstance(record, Message) and record.channel_id in recovered.undefined:
-                _define(writer, recovered, record.channel_id, channels)
             if isinstance(record, Message) and record.channel_id in channels:
                 new_id, topic = channels[record.channel_id]
                 writer.add_message(
@@ -196,21 +183,33 @@ def _rewrite(source: str, target: str, recovered: _Recovered) -> SalvageReport:
     return report
 
 
-def _define(
-    writer: Writer, recovered: _Recovered, channel_id: int, channels: dict[int, tuple[int, str]]
-) -> None:
-    """Register a channel whose Channel record was lost with its chunk, as the scan named it
-    from prefex's channel layout (with its schema from CHANNELS)."""
-    recovered.undefined.discard(channel_id)
-    channel = recovered.channels.get(channel_id)
-    spec = next((c for c in CHANNELS if channel is not None and c.topic == channel.topic), None)
-    if channel is None or spec is None:
-        return
-    schema_id = writer.register_schema(spec.schema_name, "jsonschema", orjson.dumps(spec.schema))
-    channels[channel_id] = (
-        writer.register_channel(channel.topic, "json", schema_id),
-        channel.topic,
-    )
+def _register(writer: Writer, recovered: _Recovered) -> dict[int, tuple[int, str]]:
+    """Every schema and channel, in the order of their ids (the writer numbers them again from
+    1, so prefex's layout is kept), before any message: those whose records were lost with
+    their chunk as the scan named them from prefex's layout, with CHANNELS' schemas."""
+    schemas = {r.id: r for r in recovered.records if isinstance(r, Schema)}
+    found = {r.id: r for r in recovered.records if isinstance(r, Channel)}
+    schema_ids = {
+        old: writer.register_schema(r.name, r.encoding, r.data)
+        for old, r in sorted(schemas.items())
+    }
+    channels: dict[int, tuple[int, str]] = {}
+    for old in sorted(found.keys() | recovered.channels.keys()):
+        if old in found:
+            channel = found[old]
+            schema_id = schema_ids.get(channel.schema_id, 0)
+            new_id = writer.register_channel(
+                channel.topic, channel.message_encoding, schema_id, dict(channel.metadata)
+            )
+            channels[old] = (new_id, channel.topic)
+            continue
+        topic = recovered.channels[old].topic
+        spec = next(c for c in CHANNELS if c.topic == topic)
+        schema_id = writer.register_schema(
+            spec.schema_name, "jsonschema", orjson.dumps(spec.schema)
+        )
+        channels[old] = (writer.register_channel(topic, "json", schema_id), topic)
+    return channels
 
 
 def _comparison(payload: bytes) -> int:

@@ -63,9 +63,14 @@ MAX_RECORD_BYTES = 256 * 1024 * 1024
 _ZSTD_FIELD = b"\x04\x00\x00\x00zstd"
 _ZSTD_AT = 37
 #: A Data End record (opcode 0x0F, length 4): where a finished file's summary section begins.
+#: Searched for by its first two bytes (a needle ending in zeros makes ``bytes.find`` slow over
+#: zeros), then checked whole.
 _DATA_END = b"\x0f\x04\x00\x00\x00\x00\x00\x00\x00"
 _WINDOW = 4 * 1024 * 1024  # bytes searched at a time when resynchronising
+_ZEROS = bytes(_WINDOW + 64)
 _KNOWN = {int(op) for op in Opcode}
+#: What reading damaged bytes raises (a size that overflows, a zstd frame that does not decode)
+_DAMAGE = (ValueError, OverflowError, MemoryError, zstandard.ZstdError)
 #: The topics prefex writes each message of twice (the copy alone in the next chunk).
 _COPIED = frozenset({"/prefex/metadata", "/prefex/learning"})
 
@@ -185,7 +190,7 @@ def leading_metadata(path: str | Path, name: str) -> dict[str, str] | None:
             start = handle.read(LEADING_BYTES)
     except OSError:
         return None
-    if not start.startswith(MAGIC):
+    if start[: len(MAGIC)] != MAGIC and not _one_bit_from_magic(start[: len(MAGIC)]):
         return None
     position = len(MAGIC)
     try:
@@ -301,7 +306,7 @@ def _scan_summary(handle: BinaryIO, scan: FileScan, topics: frozenset[str] | Non
             if index.message_index_offsets and not index.message_index_offsets.keys() & decoded:
                 continue  # checked, but none of the wanted topics in it: not decoded
             content = _chunk_records(records, decoded.keys())
-        except (ValueError, zstandard.ZstdError) as exc:
+        except _DAMAGE as exc:
             lost = _message_indexes(handle, index.message_index_offsets)
             for channel_id, times in (lost or {}).items():
                 counts[channel_id] = counts.get(channel_id, 0) - len(times)
@@ -401,17 +406,14 @@ def _linear_records(
             body = handle.read(length)
             try:
                 item = _linear_item(opcode, body, decompressor)
-            except (ValueError, zstandard.ZstdError) as exc:
+            except _DAMAGE as exc:
                 error = f"{Opcode(opcode).name.lower()} at byte {position}: {exc}"
         if error and after_end:
             break  # the summary's copies of the channels were read as far as they go
         if error:
             following = _next_chunk(handle, position + 1, size)
-            if following is None:
-                if end > size or opcode not in _KNOWN:
-                    scan.stopped_by = error  # the end a crash left
-                else:
-                    scan.damage.append(Damage(position, size - position, error, last_time))
+            if following is None:  # nothing readable after it: the end a crash left
+                scan.stopped_by = error
                 break
             open_damage = Damage(position, following - position, error, last_time)
             open_damage.chunk = opcode == Opcode.CHUNK or _holds_chunk(handle, position, following)
@@ -442,7 +444,14 @@ def _ends_with_magic(handle: BinaryIO, size: int) -> bool:
         return False
     handle.seek(size - len(MAGIC))
     tail = handle.read(len(MAGIC))
-    return bin(int.from_bytes(tail) ^ int.from_bytes(MAGIC)).count("1") <= 1
+    return tail == MAGIC or _one_bit_from_magic(tail)
+
+
+def _one_bit_from_magic(data: bytes) -> bool:
+    """The MCAP magic with one bit flipped (damage, not another kind of file)."""
+    if len(data) != len(MAGIC):
+        return False
+    return bin(int.from_bytes(data, "big") ^ int.from_bytes(MAGIC, "big")).count("1") == 1
 
 
 def _linear_item(opcode: int, body: bytes, decompressor: zstandard.ZstdDecompressor) -> Any:
@@ -476,6 +485,9 @@ def _next_chunk(handle: BinaryIO, start: int, size: int) -> int | None:
         window = handle.read(_WINDOW + overlap)
         if not window:
             return None
+        if window == _ZEROS[: len(window)]:  # what a crash or a bad disk leaves: no search
+            position += _WINDOW
+            continue
         found = _candidate(window, position, size)
         if found is not None:
             return found
@@ -497,12 +509,13 @@ def _holds_chunk(handle: BinaryIO, start: int, end: int) -> bool:
 
 def _candidate(window: bytes, base: int, size: int) -> int | None:
     best: int | None = None
-    at = window.find(_DATA_END)
+    at = window.find(_DATA_END[:2])
     while at >= 0 and best is None:
         follows = at + len(_DATA_END) + 4  # its data section CRC, then a summary record
-        if follows < len(window) and window[follows] in _KNOWN:
+        framed = window[at : at + len(_DATA_END)] == _DATA_END
+        if framed and follows < len(window) and window[follows] in _KNOWN:
             best = base + at
-        at = window.find(_DATA_END, at + 1)
+        at = window.find(_DATA_END[:2], at + 1)
     at = window.find(_ZSTD_FIELD, _ZSTD_AT)
     while at >= 0:
         record = at - _ZSTD_AT
@@ -577,6 +590,8 @@ def _chunk_data(record: bytes, decompressor: zstandard.ZstdDecompressor) -> byte
     if opcode != Opcode.CHUNK or _RECORD.size + length != len(record):
         raise ValueError("no chunk there")
     chunk = _parse(Chunk, record[_RECORD.size :])
+    if not 0 <= chunk.uncompressed_size <= MAX_RECORD_BYTES:
+        raise ValueError(f"implausible size {chunk.uncompressed_size}")
     if chunk.compression == "zstd":
         records = decompressor.decompress(chunk.data, max_output_size=chunk.uncompressed_size)
     elif chunk.compression == "":
@@ -654,14 +669,11 @@ def _name_undefined(scan: FileScan, topics: frozenset[str] | None) -> None:
     """Name the channels whose Channel record was lost with its chunk (a crashed file has them
     only in its first chunk): prefex registers CHANNELS in order, and the mcap writer numbers
     schemas and channels from 1, so channel ``k`` is ``CHANNELS[k - 1]`` (format 1)."""
-    from .channels import CHANNELS
-
     scan.undefined = {c for c in scan.counts if c not in scan.channels}
     for channel_id in sorted(scan.undefined):
-        if not 1 <= channel_id <= len(CHANNELS):
-            continue
-        spec = CHANNELS[channel_id - 1]
-        scan.channels[channel_id] = ChannelRecord(channel_id, channel_id, spec.topic, "json", {})
+        channel = layout_channel(channel_id)
+        if channel is not None:
+            scan.channels[channel_id] = channel
     for key in [k for k in scan.messages if k.startswith("#")]:
         kept = scan.messages.pop(key)
         channel = scan.channels.get(int(key[1:]))
@@ -669,6 +681,16 @@ def _name_undefined(scan: FileScan, topics: frozenset[str] | None) -> None:
             merged = kept + scan.messages.get(channel.topic, [])
             merged.sort(key=lambda message: message[0])  # stable: file order at equal times
             scan.messages[channel.topic] = merged
+
+
+def layout_channel(channel_id: int) -> ChannelRecord | None:
+    """Channel ``channel_id`` as prefex's writer registers it (format 1: CHANNELS in order,
+    numbered from 1, each with the schema of the same number); None for another id."""
+    from .channels import CHANNELS
+
+    if not 1 <= channel_id <= len(CHANNELS):
+        return None
+    return ChannelRecord(channel_id, channel_id, CHANNELS[channel_id - 1].topic, "json", {})
 
 
 def _schema(record: Any) -> SchemaRecord:
@@ -715,7 +737,7 @@ def _open(path: str) -> BinaryIO:
     if not start:
         handle.close()
         raise SessionFileError(path, "the file is empty (0 bytes)")
-    if start != MAGIC:
+    if start != MAGIC and not _one_bit_from_magic(start):
         handle.close()
         raise SessionFileError(
             path, "not an MCAP file (it does not start with the MCAP magic bytes)"

@@ -81,4 +81,6 @@ def _telemetry(chunks: list[Damage], ids: dict[str, int]) -> str:
         )
     if seconds == 0:
         return "no telemetry"
+    if seconds < 0.05:
+        return "under 0.1 s of telemetry"
     return f"{seconds:.1f} s of telemetry"

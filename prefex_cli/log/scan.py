@@ -398,16 +398,23 @@ def _linear_records(
         opcode, length = _RECORD.unpack(head)
         end = position + _RECORD.size + length
         item: Any = None
-        if opcode not in _KNOWN or length > MAX_RECORD_BYTES:
+        body = b""
+        if length > MAX_RECORD_BYTES:
             error = f"no record at byte {position} (opcode 0x{opcode:02x}, length {length})"
         elif end > size:
             error = f"the file ends inside a record at byte {position}"
         else:
             body = handle.read(length)
+            if _frames_a_chunk(body):
+                opcode = Opcode.CHUNK  # whatever its opcode byte says: its CRC will tell
+            elif opcode == Opcode.FOOTER and (length != 20 or end != size - len(MAGIC)):
+                opcode = -1  # a footer anywhere but at the end is damage
             try:
+                if opcode not in _KNOWN:
+                    raise ValueError(f"no record (opcode 0x{opcode & 0xFF:02x})")
                 item = _linear_item(opcode, body, decompressor)
             except _DAMAGE as exc:
-                error = f"{Opcode(opcode).name.lower()} at byte {position}: {exc}"
+                error = f"record at byte {position}: {exc}"
         if error and after_end:
             break  # the summary's copies of the channels were read as far as they go
         if error:
@@ -416,7 +423,9 @@ def _linear_records(
                 scan.stopped_by = error
                 break
             open_damage = Damage(position, following - position, error, last_time)
-            open_damage.chunk = opcode == Opcode.CHUNK or _holds_chunk(handle, position, following)
+            open_damage.chunk = _holds_chunk(handle, position, following) or (
+                opcode == Opcode.CHUNK and not _frames_a_message_index(body)
+            )
             scan.damage.append(open_damage)
             position = following
             continue
@@ -435,6 +444,24 @@ def _linear_records(
             continue
         if item is not None:
             yield item
+
+
+def _frames_a_chunk(body: bytes) -> bool:
+    """The body is laid out as a zstd chunk's: its compression field, then a records length
+    that fills the rest (prefex writes zstd chunks only)."""
+    if len(body) < 44 or body[28:36] != _ZSTD_FIELD:
+        return False
+    (records_length,) = struct.unpack_from("<Q", body, 36)
+    return 44 + records_length == len(body)
+
+
+def _frames_a_message_index(body: bytes) -> bool:
+    """The body is laid out as a Message Index's (a channel id, then entries that fill it): a
+    chunk opcode there is a flipped bit in an index, which costs nothing."""
+    if len(body) < 6:
+        return False
+    (entries,) = struct.unpack_from("<I", body, 2)
+    return 6 + entries == len(body) and entries % 16 == 0
 
 
 def _ends_with_magic(handle: BinaryIO, size: int) -> bool:

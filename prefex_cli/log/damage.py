@@ -14,11 +14,13 @@ missing between the first and last learned in the file is lost.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from itertools import pairwise
 
-from .channels import EVENTS_TOPIC, LEARNING_TOPIC, MOCAP_BLOCK_TOPIC, TELEMETRY_BLOCK_TOPIC
+from .channels import EVENTS_TOPIC, LEARNING_TOPIC, TELEMETRY_BLOCK_TOPIC
 from .scan import Damage, FileScan
 
-_DATA_TOPICS = frozenset({TELEMETRY_BLOCK_TOPIC, MOCAP_BLOCK_TOPIC})
+#: A telemetry block's time when only one was lost: 50 samples at 500 Hz (prefex's blocks).
+BLOCK_NS = 100_000_000
 
 
 def damage_line(scan: FileScan, comparisons: Iterable[int]) -> str | None:
@@ -62,23 +64,27 @@ def _lost_answers(
 
 
 def _telemetry(chunks: list[Damage], ids: dict[str, int]) -> str:
-    seconds = 0.0
-    open_end = False
-    data_ids = {ids[topic] for topic in _DATA_TOPICS if topic in ids}
+    """The telemetry (exoskeleton, 500 Hz, in blocks) the damaged chunks cost, in seconds of
+    log time: by the lost blocks' times (message indexes: their span plus one block), or in a
+    linear scan by the blocks kept on either side (the gap between them, less one block)."""
+    block_id = ids.get(TELEMETRY_BLOCK_TOPIC)
+    seconds, open_end = 0.0, False
     for damage in chunks:
-        if damage.lost is not None and not damage.lost.keys() & data_ids:
-            continue  # the chunk held no telemetry or motion capture
-        if damage.end_ns is None:
-            open_end = True
+        if damage.lost is not None:
+            times = sorted(damage.lost.get(block_id, ())) if block_id is not None else []
+            if times:
+                steps = [b - a for a, b in pairwise(times) if b > a]
+                seconds += (times[-1] - times[0] + (min(steps) if steps else BLOCK_NS)) / 1e9
             continue
-        if damage.start_ns is not None:  # None: the file's first chunk, the metadata alone
-            seconds += max(0, damage.end_ns - damage.start_ns) / 1e9
+        before = damage.before.get(block_id) if block_id is not None else None
+        after = damage.after.get(block_id) if block_id is not None else None
+        if after is None and before is not None:
+            open_end = True  # nothing after it was read: the rest of the file
+        elif before is not None and after is not None:
+            step = before[0] - before[1] if before[1] is not None else BLOCK_NS
+            seconds += max(0, after - before[0] - step) / 1e9
     if open_end:
-        return (
-            f"{seconds:.1f} s of telemetry and the telemetry after it to the end of the file"
-            if seconds
-            else "the telemetry from there to the end of the file"
-        )
+        return "the telemetry from there to the end of the file"
     if seconds == 0:
         return "no telemetry"
     if seconds < 0.05:

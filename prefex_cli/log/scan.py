@@ -110,6 +110,10 @@ class Damage:
     #: the bytes held a chunk (False: an index or a record outside the chunks, whose loss
     #: costs nothing that is read)
     chunk: bool = True
+    #: linear scan: channel id -> the log times of its last two messages before the damage,
+    #: and of its first message after it
+    before: dict[int, tuple[int, int | None]] = field(default_factory=dict, repr=False)
+    after: dict[int, int] = field(default_factory=dict, repr=False)
 
 
 @dataclass
@@ -387,6 +391,8 @@ def _linear_records(
     position = len(MAGIC)
     last_time: int | None = None
     open_damage: Damage | None = None
+    recent: dict[int, tuple[int, int | None]] = {}  # channel -> (last time, the one before)
+    pending: list[Damage] = []  # damage some channel has not been seen after yet
     after_end = False  # in the summary section: damage there costs nothing that is read
     while position < size:
         handle.seek(position)
@@ -422,11 +428,17 @@ def _linear_records(
             if following is None:  # nothing readable after it: the end a crash left
                 scan.stopped_by = error
                 break
-            open_damage = Damage(position, following - position, error, last_time)
-            open_damage.chunk = _holds_chunk(handle, position, following) or (
+            chunk = _holds_chunk(handle, position, following) or (
                 opcode == Opcode.CHUNK and not _frames_a_message_index(body)
             )
-            scan.damage.append(open_damage)
+            if open_damage is None:
+                open_damage = Damage(position, following - position, error, last_time)
+                open_damage.before = dict(recent)
+                open_damage.chunk = chunk
+                scan.damage.append(open_damage)
+            else:  # no message read since the last damage: one stretch
+                open_damage.length = following - open_damage.offset
+                open_damage.chunk = open_damage.chunk or chunk
             position = following
             continue
         position = end
@@ -434,7 +446,15 @@ def _linear_records(
             times = [m[1] for m in item.messages]
             if open_damage is not None:
                 open_damage.end_ns = min(times)
+                pending.append(open_damage)
                 open_damage = None
+            for damage in pending:  # each channel's first message after the damage
+                for channel_id, log_time, *_ in item.messages:
+                    damage.after.setdefault(channel_id, log_time)
+            pending = [d for d in pending if d.before.keys() - d.after.keys()]
+            for channel_id, log_time, *_ in item.messages:
+                previous = recent.get(channel_id)
+                recent[channel_id] = (log_time, previous[0] if previous else None)
             last_time = max(times) if last_time is None else max(last_time, max(times))
         if item is _END:
             yield item

@@ -89,7 +89,7 @@ def test_a_bad_chunk_of_a_finished_file_costs_that_chunk(
     learning = _holding(data, 2)
     for index, line in (
         (learning - 1, "1 chunk damaged: 1.0 s of telemetry and 2 events, no answer lost"),
-        (learning, "1 chunk damaged: under 0.1 s of telemetry and 2 events, no answer lost"),
+        (learning, "1 chunk damaged: no telemetry and 2 events, no answer lost"),
         (learning + 1, "1 chunk damaged: no telemetry, no answer lost"),  # the copy
         (0, "1 chunk damaged: no telemetry, no answer lost"),  # the metadata and channels
     ):
@@ -132,7 +132,7 @@ def test_a_bad_chunk_in_the_middle_of_a_crashed_file(
     learning = _holding(small_session.data, 1)
     for index, line in (
         (learning - 3, "1 chunk damaged: 1.0 s of telemetry, no answer lost"),
-        (learning, "1 chunk damaged: under 0.1 s of telemetry, no answer lost"),
+        (learning, "1 chunk damaged: no telemetry, no answer lost"),
     ):
         offset, length, _ = chunks[index]
         before = max(time for _, time in chunks[index - 1][2])
@@ -159,10 +159,7 @@ def test_a_file_without_the_copies_still_reads_and_counts_the_answer_lost(
     offset, length, _ = _chunks(old.data)[_holding_old(old.data, 2)]
     path = _flip(old.data, offset + length // 2, tmp_path / "old.mcap")
     lines = _inspect(path)
-    assert (
-        "Damage:      1 chunk damaged: under 0.1 s of telemetry and 2 events, 1 answer lost"
-        in lines
-    )
+    assert "Damage:      1 chunk damaged: no telemetry and 2 events, 1 answer lost" in lines
     assert "Comparisons: 2 of 3 answered in this file" in lines
     assert [r.comparison for r in read_records(path).learning] == [1, 3]
 

@@ -114,7 +114,8 @@ def test_a_damaged_footer_reads_every_chunk_linearly(
     data = small_session.data
     whole = read_records(_save(tmp_path / "whole.mcap", data))
     footer = len(data) - 8 - 29  # the footer record: opcode, length, its three fields
-    for offset in (footer + 9, footer + 17, footer + 25, len(data) - 3):  # fields, crc, magic
+    # the footer's summary start, summary offsets start and CRC; the closing and opening magic
+    for offset in (footer + 9, footer + 17, footer + 25, len(data) - 3, 3):
         path = _flip(data, offset, tmp_path / f"footer-{offset}.mcap")
         lines = _inspect(path)
         assert "State:       complete" in lines, offset

@@ -24,7 +24,9 @@ plot channels are most of the messages and analysis never reads them).
 
 from __future__ import annotations
 
+import errno
 import io
+import os
 import struct
 import zlib
 from collections.abc import Iterator
@@ -533,7 +535,7 @@ def _next_chunk(handle: BinaryIO, start: int, size: int) -> int | None:
         if not window:
             return None
         if window == _ZEROS[: len(window)]:  # what a crash or a bad disk leaves: no search
-            position += _WINDOW
+            position = _next_data(handle, position + _WINDOW)
             continue
         found = _candidate(window, position, size)
         if found is not None:
@@ -552,6 +554,19 @@ def _holds_chunk(handle: BinaryIO, start: int, end: int) -> bool:
             return True
         position += _WINDOW
     return False
+
+
+def _next_data(handle: BinaryIO, position: int) -> int:
+    """The next offset at or after ``position`` that is not in a hole of a sparse file (a file
+    extended by truncate reads as zeros without any being stored: they are skipped, not
+    read); ``position`` itself where the system cannot tell, and the end when only holes
+    follow."""
+    try:
+        return os.lseek(handle.fileno(), position, os.SEEK_DATA)
+    except OSError as exc:  # ENXIO: only a hole up to the end
+        return handle.seek(0, io.SEEK_END) if exc.errno == errno.ENXIO else position
+    except (AttributeError, ValueError, io.UnsupportedOperation):  # not a file (BytesIO)
+        return position
 
 
 def _candidate(window: bytes, base: int, size: int) -> int | None:

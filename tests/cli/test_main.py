@@ -84,13 +84,13 @@ def test_protocol_check_loads_neither_the_learner_nor_the_analysis() -> None:
         assert heavy not in modules, heavy
 
 
-def test_inspect_loads_neither_numpy_nor_rich_nor_the_mcap_package() -> None:
-    """A finished file is read through its summary by prefex's own struct reading, its records
-    without the telemetry (no numpy arrays), and the report is plain lines: no numpy, no rich
-    console, no mcap package (about 60 ms of imports). A session and a validation file."""
+def test_inspect_loads_neither_numpy_nor_rich() -> None:
+    """A finished file is read through its summary (the mcap library parses the records: one
+    MCAP parser), its records without the telemetry (no numpy arrays), and the report is plain
+    lines: no numpy, no rich console. A session and a validation file."""
     modules = imported_modules(
         "inspect", "sample_sessions/S1-session.mcap", "sample_sessions/S1-validation.mcap"
     )
     assert {"prefex_cli.log.inspect", "prefex_cli.log.chain"} <= modules
-    for heavy in ("numpy", "rich", "rich.console", "mcap", "mcap.reader", "scipy", "matplotlib"):
+    for heavy in ("numpy", "rich", "rich.console", "scipy", "matplotlib"):
         assert heavy not in modules, heavy

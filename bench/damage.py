@@ -200,7 +200,7 @@ def main() -> None:
             f"{tally.errors:>6} {tally.salvage_lost if subject.crashed else '-':>12} "
             f"{tally.worst_blocks_lost:>15} ({subject.max_chunk_blocks:>5}) {tally.seconds:>5.1f}"
         )
-    lines = Counter()
+    lines: Counter[str] = Counter()
     for _, tally in tallies.values():
         lines.update(tally.damage_lines)
     print("What the reader said (figures as #):")

@@ -1,15 +1,21 @@
-"""``prefex exo serve|keygen``: the reference device server and the pre-shared key."""
+"""``prefex exo serve|keygen|check``: the reference device server, the pre-shared key, and the
+conformance check of a device."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
-from .common import as_command, console, err_console, protocol_option
+from .common import as_command, compact_table, console, err_console, protocol_option
+
+if TYPE_CHECKING:
+    from ..exo.check.report import CheckReport
 
 exo_app = typer.Typer(
-    help="The networked exoskeleton: a reference device server and keys.", no_args_is_help=True
+    help="The networked exoskeleton: a reference device server, keys, and the device check.",
+    no_args_is_help=True,
 )
 
 
@@ -92,3 +98,84 @@ def keygen(
 
         path = write_key_file(out)
         console.print(f"Wrote a new key to {path} (mode 0600)", markup=False)
+
+
+@exo_app.command("check")
+def check(
+    target: str = typer.Argument(
+        ...,
+        help="The device: tcp://HOST:PORT, or sim (prefex's reference device, started "
+        "in this process).",
+    ),
+    key_file: Path | None = typer.Option(
+        None, "--key-file", help="The device's pre-shared key (needed for tcp://)."
+    ),
+    protocol: Path | None = typer.Option(
+        None,
+        "--protocol",
+        "-p",
+        help="Protocol whose limits, rate and lobe shape the device must keep (default: the "
+        "paper's).",
+    ),
+    quick: bool = typer.Option(
+        False, "--quick", help="A shorter run: each situation once, a short steady stretch."
+    ),
+    json_out: Path | None = typer.Option(None, "--json", help="Write the verdicts as JSON here."),
+) -> None:
+    """Check that a device keeps the contract: authentication, telemetry, latency, the torque
+    limit, no torque step, safe stop, the heartbeat watchdog, invalid profiles, reconnection
+    and the gait phase (docs/device-check.md).
+
+    The device is driven with assistance on: nobody may wear it during the check. Prints a
+    table (measured value, bound, verdict), a line naming each failure, and exits 1 if any
+    item failed.
+    """
+
+    with as_command():
+        import orjson
+
+        from ..exo.check.run import CheckSettings, run_check
+        from ..exo.check.target import open_target
+        from ..exo.link.auth import load_key
+
+        spec = protocol_option(protocol)
+        key = load_key(key_file) if key_file is not None else None
+        opened = open_target(target, key, spec)
+        try:
+            report = run_check(
+                opened.address,
+                opened.key,
+                spec,
+                CheckSettings(quick=quick),
+                progress=lambda step: err_console.print(f"  {step}", markup=False),
+                target=opened.name,
+            )
+        finally:
+            opened.close()
+        console.print(_check_table(report))
+        for line in report.failures:
+            console.print(line, markup=False)
+        console.print(report.summary(), markup=False)
+        if json_out is not None:
+            json_out.write_bytes(orjson.dumps(report.to_json(), option=orjson.OPT_INDENT_2) + b"\n")
+            console.print(f"Wrote {json_out}", markup=False)
+        if not report.passed:
+            raise typer.Exit(1)
+
+
+def _check_table(report: CheckReport) -> object:
+    from rich.text import Text
+
+    table = compact_table(
+        f"prefex exo check {report.target}",
+        f"{report.device_name or 'no device'}, protocol {report.protocol!r}"
+        + (", --quick" if report.quick else ""),
+    )
+    for column in ("item", "measured", "bound", "verdict"):
+        table.add_column(column, overflow="fold")
+    for item in report.items:
+        style = "green" if item.verdict.value == "pass" else "bold red"
+        table.add_row(
+            Text(item.name), Text(item.measured), Text(item.bound), Text(item.verdict.value, style)
+        )
+    return table

@@ -136,3 +136,9 @@ def phase_quality(phase: Floats, heel: NDArray[np.bool_]) -> PhaseQuality:
     apart = float(np.median((phase[both, 0] - phase[both, 1]) % 100.0)) if both.any() else math.nan
     unknown = float(np.mean(~np.isfinite(phase))) if phase.size else 1.0
     return PhaseQuality(strikes, worst, apart, unknown)
+
+
+def largest_between(device_s: Floats, torque: Floats, start_s: float, end_s: float) -> float:
+    """The largest |tau| (Nm, either leg) of the samples in (start_s, end_s]; NaN if none."""
+    inside = (device_s > start_s) & (device_s <= end_s)
+    return float(np.abs(torque[inside]).max()) if inside.any() else math.nan

@@ -443,6 +443,9 @@ class _Run:
         ran = set(np.unique(samples["profile_id"]).tolist()) & set(
             range(_INVALID_FIRST_ID, _INVALID_FIRST_ID + len(_INVALID))
         )
+        if accepted and self.current is not None:  # back to a known profile for what follows
+            self._set(self.current)
+            self._wait_s(self._hello().ramp_s + 0.05)
         problems = [f"not refused with INVALID_PROFILE: {', '.join(accepted)}"] if accepted else []
         if ran:
             problems.append(f"the telemetry shows invalid profile(s) {sorted(ran)} running")
@@ -497,9 +500,16 @@ class _Run:
             probe.pause_heartbeats(False)
             if result.after_s is None:
                 worst = None
+                late = measure.largest_between(
+                    samples["device_time_s"].astype(float),
+                    samples["torque_command_nm"].astype(float),
+                    anchor + limit_s,
+                    anchor + limit_s + 0.7,
+                )
                 failure = (
-                    f"torque still {result.still_nm:.2f} Nm {limit_s + 0.7:.1f} s after the "
-                    f"last heartbeat (from {torque:.1f} Nm; the device ignores the watchdog)"
+                    f"torque up to {late:.2f} Nm from {limit_s * 1000:.0f} ms to "
+                    f"{limit_s + 0.7:.1f} s after the last heartbeat, never zero (from "
+                    f"{torque:.1f} Nm): the device ignores the watchdog"
                 )
                 details.append("never zero")
             else:
@@ -558,9 +568,15 @@ class _Run:
             if result.after_s is None:
                 worst = None
                 details.append("never zero")
+                late = measure.largest_between(
+                    samples["device_time_s"].astype(float),
+                    samples["torque_command_nm"].astype(float),
+                    anchor + bound_s,
+                    anchor + 0.5,
+                )
                 failure = failure or (
-                    f"torque still {result.still_nm:.2f} Nm 0.5 s after SAFE_STOP "
-                    f"(from {torque:.1f} Nm)"
+                    f"torque up to {late:.2f} Nm from {bound_s * 1000:.0f} ms to 0.5 s after "
+                    f"SAFE_STOP, never zero (from {torque:.1f} Nm)"
                 )
             else:
                 if worst is not None:
@@ -599,9 +615,9 @@ class _Run:
         self.second = second
         took_s = now_s() - dropped
         self.probe = second  # _live, _send now use it
-        self._wait_s(0.3)
-        samples, _ = second.samples()
         ramp_s = FAULT_RAMP_MS / 1000
+        second.wait_until(lambda s: float(s["device_time_s"]) > dropped_device + ramp_s + 0.2, 1.5)
+        samples, _ = second.samples()
         after = samples["device_time_s"].astype(float) > dropped_device + ramp_s
         torque = np.abs(samples["torque_command_nm"][after].astype(float))
         first_state = second.states[0][1] if second.states else None

@@ -86,7 +86,9 @@ COMMANDS: tuple[CommandEntry, ...] = (
         "Check or show a protocol file, or fit its beta prior to earlier sessions.",
     ),
     CommandEntry(
-        "exo", "exo_cmd", "The networked exoskeleton: a reference device server and keys."
+        "exo",
+        "exo_cmd",
+        "The networked exoskeleton: a reference device server, keys, and the device check.",
     ),
 )
 _BY_NAME = {entry.name: entry for entry in COMMANDS}

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,7 +19,7 @@ from numpy.typing import NDArray
 #: |torque| at or below this is zero (the contract says exactly 0; f32 telemetry is exact at 0)
 ZERO_NM = 1e-3
 
-Floats = NDArray[np.float64]
+Floats = NDArray[np.floating[Any]]
 
 
 def batch_rate_hz(receipt_s: Floats) -> float:

@@ -219,3 +219,47 @@ def test_every_planted_fault_is_caught_by_a_line_naming_it(tmp_path: Path) -> No
         failed = {i["key"] for i in report["items"] if i["verdict"] != "pass"}
         assert CAUGHT_BY[fault] in failed, f"{fault}: {stdout}"
         assert re.search(NAMED[fault], stdout), f"{fault}: {stdout}"
+
+
+def test_a_host_reconnecting_before_the_device_noticed_the_drop_finds_it_safe() -> None:
+    """Found by the check: the device's sender noticed a reset link (and freed the device)
+    before its reader stopped the motor, so a host reconnecting at once found it still
+    assisting. Here the reader is held back 0.5 s: the new host must find the device SAFE and
+    the torque falling, not the old host's assistance."""
+    from prefex_cli.exo.link.messages import Assist, DeviceState, Empty, SetProfile
+    from prefex_cli.exo.link.wire import MessageType
+    from prefex_cli.exo.server.server import DeviceServer
+
+    protocol = ProtocolSpec()
+    key = bytes(range(32))
+    server = DeviceServer(protocol, key).start()
+    original_end = server._end
+
+    def slow_end(*args: object) -> None:
+        time.sleep(0.5)
+        original_end(*args)  # type: ignore[arg-type]
+
+    server._end = slow_end  # type: ignore[method-assign]
+    try:
+        first = WireProbe(server.address, key)
+        assert first.command(Empty(), MessageType.REARM).acked
+        assert first.command(SetProfile(1, (10.0, 12.0, 15.0, 10.0, 58.0, 15.0))).acked
+        assert first.command(Assist(True)).acked
+        assert first.wait_until(lambda s: float(np.abs(s["torque_command_nm"]).max()) > 5, 5.0)
+        first.close(abort=True)
+        deadline = time.monotonic() + 5.0
+        second = None
+        while second is None:
+            try:
+                second = WireProbe(server.address, key)
+            except Exception:
+                assert time.monotonic() < deadline, "no reconnection within 5 s"
+                time.sleep(0.01)
+        try:
+            assert second.wait_until(lambda s: True, 2.0)
+            assert second.states[0][1].state is DeviceState.SAFE
+            assert server.device.state is DeviceState.SAFE
+        finally:
+            second.close()
+    finally:
+        server.stop()

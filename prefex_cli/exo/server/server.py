@@ -240,6 +240,11 @@ class DeviceServer:
             old = self._session
             if old is not None and not old.closing and not self.device.heartbeat_stale():
                 return f"another host is connected: {old.described}"
+            if old is not None:  # gone or silent, and its reader may not have stopped the motor
+                self.device.fault(
+                    StateReason.LINK_CLOSED if old.closing else StateReason.HEARTBEAT_TIMEOUT,
+                    f"{old.described} left before {peer} authenticated",
+                )
             session = _Session(channel, name, self.config.max_queued_frames)
             self._session = session
             session.send(device_auth)  # the host's next frame can only follow this

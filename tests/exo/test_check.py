@@ -239,7 +239,7 @@ def test_a_host_reconnecting_before_the_device_noticed_the_drop_finds_it_safe() 
         time.sleep(0.5)
         original_end(*args)  # type: ignore[arg-type]
 
-    server._end = slow_end  # type: ignore[method-assign]
+    server._end = slow_end  # type: ignore[assignment]
     try:
         first = WireProbe(server.address, key)
         assert first.command(Empty(), MessageType.REARM).acked

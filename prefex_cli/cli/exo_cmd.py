@@ -104,8 +104,8 @@ def keygen(
 def check(
     target: str = typer.Argument(
         ...,
-        help="The device: tcp://HOST:PORT, or sim (prefex's reference device, started "
-        "in this process).",
+        help="The device: tcp://HOST:PORT (over the wire protocol), or sim (prefex's "
+        "simulated exoskeleton in this process, through the interface a session drives).",
     ),
     key_file: Path | None = typer.Option(
         None, "--key-file", help="The device's pre-shared key (needed for tcp://)."
@@ -143,12 +143,10 @@ def check(
         opened = open_target(target, key, spec)
         try:
             report = run_check(
-                opened.address,
-                opened.key,
+                opened,
                 spec,
                 CheckSettings(quick=quick),
                 progress=lambda step: err_console.print(f"  {step}", markup=False),
-                target=opened.name,
             )
         finally:
             opened.close()
@@ -174,7 +172,7 @@ def _check_table(report: CheckReport) -> object:
     for column in ("item", "measured", "bound", "verdict"):
         table.add_column(column, overflow="fold")
     for item in report.items:
-        style = "green" if item.verdict.value == "pass" else "bold red"
+        style = "bold red" if item.line else "green"
         table.add_row(
             Text(item.name), Text(item.measured), Text(item.bound), Text(item.verdict.value, style)
         )

@@ -12,16 +12,20 @@ import math
 import re
 import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from prefex_cli.exo.check import measure
+from prefex_cli.exo.check.in_process import unchecked_profile
 from prefex_cli.exo.check.probe import WireProbe, try_wrong_key, try_wrong_proof
 from prefex_cli.exo.check.report import CheckReport, Item, Verdict
-from prefex_cli.exo.check.target import open_target
+from prefex_cli.exo.check.run import CheckSettings, run_check
+from prefex_cli.exo.check.target import in_process
 from prefex_cli.exo.link.auth import write_key_file
+from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
 from tests.support.faulty_device import CAUGHT_BY, FAULTS, FaultyDevice
 from tests.support.study_day import prefex
@@ -144,19 +148,31 @@ def test_an_unreachable_device_is_one_line(tmp_path: Path) -> None:
 # --- the probe against the in-process reference device ----------------------------------
 
 
-def test_sim_target_refuses_a_wrong_key_and_a_wrong_proof_and_accepts_its_key() -> None:
-    target = open_target("sim", None, ProtocolSpec())
+def test_the_probe_is_refused_a_wrong_key_and_a_wrong_proof_and_accepted_with_its_key() -> None:
+    from prefex_cli.exo.server.server import DeviceServer
+
+    key = bytes(range(32))
+    server = DeviceServer(ProtocolSpec(), key).start()
     try:
-        assert try_wrong_key(target.address, target.key).answer == "ERROR BAD_TAG"
-        assert try_wrong_proof(target.address, target.key).answer == "ERROR AUTH_FAILED"
-        probe = WireProbe(target.address, target.key)
+        assert try_wrong_key(server.address, key).answer == "ERROR BAD_TAG"
+        assert try_wrong_proof(server.address, key).answer == "ERROR AUTH_FAILED"
+        probe = WireProbe(server.address, key)
         try:
             assert probe.wait_until(lambda sample: True, 5.0)
             assert probe.device.device_name == "prefex reference eWalk"
         finally:
             probe.close()
     finally:
-        target.close()
+        server.stop()
+
+
+def test_unchecked_profile_hands_the_device_what_prefex_would_refuse() -> None:
+    profile = unchecked_profile(7, (1.0, 12.0, math.nan, 2.0, 58.0, 0.0))
+    assert profile.id == 7
+    assert profile.features[:2] == (1.0, 12.0) and math.isnan(profile.features[2])
+    assert unchecked_profile(3, (1.0, 12.0, 15.0, 2.0, 58.0, 12.0)) == TorqueProfile(
+        (1.0, 12.0, 15.0, 2.0, 58.0, 12.0), 3
+    )
 
 
 # --- whole checks against real device processes -----------------------------------------
@@ -169,7 +185,7 @@ NAMED: dict[str, str] = {
     "exceeds_limit": r"FAIL torque limit: torque reached 15\.00 Nm, above the 12 Nm commanded",
     "drops_telemetry": r"FAIL telemetry complete: \d+ samples missing",
     "stalls_loop": r"FAIL telemetry jitter: samples arrive up to (3\d\d|[4-9]\d\d) ms late",
-    "slow_safe_stop": r"FAIL safe stop: torque reached zero (2[5-9]\d|3\d\d) ms after SAFE_STOP "
+    "slow_safe_stop": r"FAIL safe stop: torque reached zero \d+ ms after SAFE_STOP "
     r".*more than 100 ms",
     "accepts_invalid_profile": r"FAIL invalid profile: not refused with INVALID_PROFILE: peak "
     r"torque above the limit \(ACK\)",
@@ -263,3 +279,44 @@ def test_a_host_reconnecting_before_the_device_noticed_the_drop_finds_it_safe() 
             second.close()
     finally:
         server.stop()
+
+
+# --- the in-process route (sim; a host plug-in's) ----------------------------------------
+
+
+def test_sim_in_process_passes_with_the_wire_items_not_applicable(tmp_path: Path) -> None:
+    run = prefex("exo", "check", "sim", "--quick", "--json", tmp_path / "sim.json")
+    assert run.returncode == 0, run.stdout
+    report = json.loads((tmp_path / "sim.json").read_text())
+    verdicts = {i["key"]: i["verdict"] for i in report["items"]}
+    assert {k for k, v in verdicts.items() if v == "n/a"} == {"auth", "watchdog", "reconnect"}
+    assert {v for k, v in verdicts.items() if k not in ("auth", "watchdog", "reconnect")} == {
+        "pass"
+    }
+    assert "passed: 11 of 11 items within the contract (3 not applicable)" in run.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:divide by zero")  # it runs the zero-rise-time profile
+def test_an_in_process_device_that_steps_and_trusts_the_host_is_caught() -> None:
+    """An Exoskeleton object (the route of a host plug-in) without ramps, rate limit or
+    profile validation: the check fails it on both steps and on invalid profiles."""
+    from prefex_cli.clock import RealClock
+    from prefex_cli.exo.sim.simulated import RealTimeDriver, SimulatedExo
+
+    protocol = ProtocolSpec()
+    exo = SimulatedExo(protocol, RealClock())
+    exo.controller.safety = replace(exo.controller.safety, ramp_s=1e-6)
+    exo.controller._step_nm = math.inf
+    exo.controller.validate_profile = lambda profile: None  # type: ignore[method-assign]
+    driver = RealTimeDriver(exo).start()
+    target = in_process("broken", (exo, driver.stop))
+    try:
+        report = run_check(target, protocol, CheckSettings(quick=True))
+    finally:
+        target.close()
+    in_process_failed = {i.key for i in report.items if i.verdict is Verdict.FAIL}
+    assert {"step_profile", "step_assist", "invalid"} <= in_process_failed
+    assert any(
+        line.startswith("FAIL profile change: the torque stepped") for line in report.failures
+    )

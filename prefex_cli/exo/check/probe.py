@@ -119,6 +119,7 @@ class WireProbe:
         self._pending: dict[int, _Pending] = {}
         self._last_state: State | None = None
         self._paused = threading.Event()
+        self._final = threading.Event()  # send one heartbeat now, then pause
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="prefex-check-probe", daemon=True)
         self._thread.start()
@@ -160,7 +161,18 @@ class WireProbe:
         if paused:
             self._paused.set()
         else:
+            self._final.clear()
             self._paused.clear()
+
+    def stop_heartbeats(self) -> float | None:
+        """Send one last heartbeat now, then none: its host send time (None if the link is
+        down), so that the device's silence starts at a known moment."""
+        self._final.set()
+        deadline = now_s() + 0.5
+        while not self._paused.is_set() and now_s() < deadline and self.lost is None:
+            time.sleep(0.001)
+        with self._lock:
+            return self.heartbeats[-1] if self.heartbeats and self._paused.is_set() else None
 
     def wait_until(self, condition: Callable[[NDArray[np.void]], bool], timeout_s: float) -> bool:
         """Wait for a newest sample meeting ``condition``; False after ``timeout_s``."""
@@ -205,13 +217,16 @@ class WireProbe:
         while not self._stop.is_set():
             now = now_s()
             try:
-                if now >= next_heartbeat_s:
+                final = self._final.is_set() and not self._paused.is_set()
+                if now >= next_heartbeat_s or final:
                     next_heartbeat_s = now + HEARTBEAT_PERIOD_S
                     if not self._paused.is_set():
                         sent = now_s()
                         self.channel.send(Heartbeat(sent))
                         with self._lock:
                             self.heartbeats.append(sent)
+                    if final:
+                        self._paused.set()
                 received = self.channel.receive(min(0.02, max(0.0, next_heartbeat_s - now)))
                 if received is not None:
                     self._handle(received[1])

@@ -14,6 +14,10 @@ class Verdict(enum.StrEnum):
     PASS = "pass"
     FAIL = "FAIL"
     NOT_RUN = "not run"  # the check stopped before it (counts as a failure: nothing proven)
+    NOT_APPLICABLE = "n/a"  # the device has no part in it (an in-process device has no key)
+
+
+_OK = (Verdict.PASS, Verdict.NOT_APPLICABLE)
 
 
 @dataclass(frozen=True)
@@ -32,7 +36,7 @@ class Item:
     @property
     def line(self) -> str:
         """``FAIL name: failure`` (or ``not run name: why``); empty when it passed."""
-        if self.verdict is Verdict.PASS:
+        if self.verdict in _OK:
             return ""
         return f"{self.verdict.value} {self.name}: {self.failure}"
 
@@ -48,18 +52,22 @@ class CheckReport:
 
     @property
     def passed(self) -> bool:
-        return bool(self.items) and all(i.verdict is Verdict.PASS for i in self.items)
+        return bool(self.items) and all(i.verdict in _OK for i in self.items)
 
     @property
     def failures(self) -> list[str]:
-        return [i.line for i in self.items if i.verdict is not Verdict.PASS]
+        return [i.line for i in self.items if i.verdict not in _OK]
 
     def summary(self) -> str:
         bad = len(self.failures)
-        verdict = "passed" if self.passed else f"FAILED ({bad} of {len(self.items)} items)"
+        checked = sum(i.verdict is not Verdict.NOT_APPLICABLE for i in self.items)
+        verdict = "passed" if self.passed else f"FAILED ({bad} of {checked} items)"
+        skipped = len(self.items) - checked
         return (
-            f"{self.device_name or self.target} {verdict}: {len(self.items) - bad} of "
-            f"{len(self.items)} items within the contract, in {self.duration_s:.1f} s"
+            f"{self.device_name or self.target} {verdict}: {checked - bad} of "
+            f"{checked} items within the contract"
+            + (f" ({skipped} not applicable)" if skipped else "")
+            + f", in {self.duration_s:.1f} s"
         )
 
     def to_json(self) -> dict[str, Any]:

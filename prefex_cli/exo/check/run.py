@@ -56,8 +56,10 @@ from ..link.messages import (
 )
 from ..link.wire import ErrorCode, MessageType
 from . import measure
+from .in_process import ExoskeletonProbe
 from .probe import Reply, WireProbe, now_s, try_wrong_key, try_wrong_proof
 from .report import CheckReport, Item, Value, Verdict
+from .target import CheckTarget
 
 Progress = Callable[[str], None]
 
@@ -109,37 +111,37 @@ _INVALID_FIRST_ID = 9000
 
 
 def run_check(
-    address: str,
-    key: bytes,
+    target: CheckTarget,
     protocol: ProtocolSpec,
     settings: CheckSettings = CheckSettings(),
     progress: Progress | None = None,
-    target: str | None = None,
 ) -> CheckReport:
-    """Check the device at ``address`` (``tcp://HOST:PORT``) holding ``key``."""
-    return _Run(address, key, protocol, settings, progress or (lambda _: None), target).run()
+    """Check the device ``target`` names (target.py) against ``protocol``."""
+    return _Run(target, protocol, settings, progress or (lambda _: None)).run()
+
+
+Probe = WireProbe | ExoskeletonProbe
 
 
 class _Run:
     def __init__(
         self,
-        address: str,
-        key: bytes,
+        target: CheckTarget,
         protocol: ProtocolSpec,
         settings: CheckSettings,
         progress: Progress,
-        target: str | None,
     ) -> None:
-        self.address, self.key, self.protocol = address, key, protocol
+        self.checked = target
+        self.address, self.key, self.protocol = target.address, target.key, protocol
         self.settings, self.progress = settings, progress
-        self.target = target or address
+        self.target = target.name
         self.items: dict[str, Item] = {}
         self.replies: list[tuple[str, Reply]] = []
         self.changes: list[_Window] = []  # profile changes
         self.switches: list[_Window] = []  # assistance off / on
         self.device: DeviceHello | None = None
-        self.probe: WireProbe | None = None
-        self._first: WireProbe | None = None  # the connection of everything but the last item
+        self.probe: Probe | None = None
+        self._first: Probe | None = None  # the connection of everything but the last item
         self.second: WireProbe | None = None  # after the dropped link
         self.peak_nm = 0.0
         self.current: TorqueProfile | None = None
@@ -210,7 +212,17 @@ class _Run:
 
     # --- 1, 2: authentication and capabilities -----------------------------------------------
 
+    def _not_applicable(self, key: str, why: str) -> None:
+        name, bound = _NAMES[key]
+        self.items[key] = Item(key, name, why, bound, Verdict.NOT_APPLICABLE)
+
     def _authenticate(self) -> None:
+        if self.checked.exoskeleton is not None:
+            self.progress("an in-process device: reading its telemetry")
+            self.probe = self._first = ExoskeletonProbe(self.checked.exoskeleton, self.protocol)
+            self.device = self.probe.device
+            self._not_applicable("auth", "in-process: no key")
+            return
         self.progress("authentication: a wrong key, a wrong proof, then the key")
         wrong_key = try_wrong_key(self.address, self.key)
         wrong_proof = try_wrong_proof(self.address, self.key)
@@ -287,7 +299,7 @@ class _Run:
         assert self.device is not None
         return self.device
 
-    def _live(self) -> WireProbe:
+    def _live(self) -> Probe:
         assert self.probe is not None
         if self.probe.lost is not None:
             raise _Abort(f"the device dropped the connection ({self.probe.lost})")
@@ -398,15 +410,26 @@ class _Run:
             self.switches.append(self._window("assistance on", reply, predicted))
             self._wait_s(self._hello().ramp_s + 0.15)
 
-    def _wait_predicted_high(self) -> float:
-        """With assistance off: wait until the profile's torque at the reported phase is high
-        (so a device that switches on without a ramp steps visibly)."""
+    def _stride_s(self) -> float:
+        """The stride time from the device's right heel strikes (the protocol's until two)."""
+        probe = self._live()
+        samples, _ = probe.samples()
+        strikes = samples["device_time_s"][(samples["flags"] & 1) != 0].astype(float)
+        if len(strikes) < 2:
+            return float(self.protocol.stride_time_s)
+        return float(np.median(np.diff(strikes)))
+
+    def _wait_predicted_high(self, ahead_s: float = 0.0) -> float:
+        """Wait until the profile's torque at the reported phase, ``ahead_s`` from now, is
+        high: assistance switched on then steps visibly on a device without a ramp, and a
+        watchdog due then stops a high torque."""
         assert self.current is not None
         profile, shape = self.current, _shape(self._hello())
         level = HIGH_FRACTION * max(profile.features[0], profile.features[3])
+        ahead_pct = 100.0 * ahead_s / self._stride_s()
 
         def high(sample: NDArray[np.void]) -> bool:
-            phase = np.asarray(sample["phase_pct"], dtype=float)
+            phase = np.asarray(sample["phase_pct"], dtype=float) + ahead_pct
             if not np.isfinite(phase).all():
                 return False
             return float(np.abs(profile.torque_nm(phase, shape)).max()) >= level
@@ -463,18 +486,22 @@ class _Run:
     # --- 7: watchdog ------------------------------------------------------------------------
 
     def _watchdog(self) -> None:
+        if not isinstance(self.probe, WireProbe):
+            self._not_applicable("watchdog", "in-process: no heartbeats")
+            return
         limit_s = (HEARTBEAT_TIMEOUT_MS + FAULT_RAMP_MS) / 1000
         worst: float | None = 0.0
         details: list[str] = []
         failure = ""
         for _ in range(self.settings.repeats):
             self.progress("heartbeats stopped")
-            torque = self._wait_high()
-            probe = self._live()
-            probe.pause_heartbeats(True)
+            self._wait_high()
+            self._wait_predicted_high(ahead_s=HEARTBEAT_TIMEOUT_MS / 1000 + 0.01)
+            probe = self.probe
+            self._live()
             paused_s = now_s()
+            last = probe.stop_heartbeats()
             self._wait_s(0.05)
-            last = max((t for t in probe.heartbeats if t < paused_s), default=None)
             echo = probe.echoes.get(last) if last is not None else None
             if echo is not None:
                 anchor = echo.device_receive_s
@@ -490,6 +517,12 @@ class _Run:
                 anchor,
                 anchor + limit_s + 0.7,
             )
+            torque = measure.time_to_zero(  # the torque when the watchdog is due to fire
+                samples["device_time_s"].astype(float),
+                samples["torque_command_nm"].astype(float),
+                anchor + HEARTBEAT_TIMEOUT_MS / 1000,
+                anchor + limit_s,
+            ).torque_before_nm
             timeout_states = [
                 s
                 for t, s in probe.states
@@ -515,11 +548,12 @@ class _Run:
             else:
                 if worst is not None:
                     worst = max(worst, result.after_s)
-                details.append(f"{result.after_s * 1000:.0f} ms")
+                details.append(f"{result.after_s * 1000:.0f} ms (from {torque:.1f} Nm)")
                 if result.after_s > limit_s and not failure:
                     failure = (
                         f"torque reached zero {result.after_s * 1000:.0f} ms after the last "
-                        f"heartbeat (from {torque:.1f} Nm), more than {limit_s * 1000:.0f} ms"
+                        f"heartbeat (from {torque:.1f} Nm at {HEARTBEAT_TIMEOUT_MS} ms), more "
+                        f"than {limit_s * 1000:.0f} ms"
                     )
             if not timeout_states and not failure:
                 failure = "no STATE SAFE (heartbeat_timeout) reported after the heartbeats stopped"
@@ -601,6 +635,9 @@ class _Run:
     # --- 9: reconnection --------------------------------------------------------------------
 
     def _reconnection(self) -> None:
+        if not isinstance(self.probe, WireProbe):
+            self._not_applicable("reconnect", "in-process: no link")
+            return
         self.progress("dropping the link")
         self._wait_high()
         probe = self._live()
@@ -689,7 +726,7 @@ class _Run:
         return np.concatenate(parts) if parts else np.zeros(0, dtype=SAMPLE_DTYPE)
 
     @property
-    def first(self) -> WireProbe | None:
+    def first(self) -> Probe | None:
         return self._first
 
     def _telemetry(self) -> None:

@@ -179,15 +179,30 @@ class ReferenceDevice:
             Ack(frame.sequence, int(frame.message_type)),
         ]
 
-    def fault(self, reason: StateReason, detail: str) -> bool:
-        """Ramp to zero and enter SAFE; True (and a FaultRecord) if the device was armed."""
+    def fault(self, reason: StateReason, detail: str, at_s: float | None = None) -> bool:
+        """Ramp to zero and enter SAFE; True (and a FaultRecord) if the device was armed.
+
+        ``at_s`` (device time, not after now) dates the fault where the device's 500 Hz loop
+        would have seen it (the heartbeat watchdog's expiry), however late the thread calling
+        this runs: ticks already simulated past it take it from the next one.
+        """
         with self.lock:
             if self.state is DeviceState.SAFE:
                 return False
-            self.exo.safe_stop()
+            if at_s is None:
+                self.exo.safe_stop()
+                at_s = self.clock.now_s()
+            else:
+                at_s = min(at_s, self.clock.now_s())
+                self.exo.controller.fault_stop(at_s)
             self._reason = reason
-            self.faults.append(FaultRecord(self.clock.now_s(), reason, detail))
+            self.faults.append(FaultRecord(at_s, reason, detail))
             return True
+
+    def heartbeat_expired_at(self) -> float:
+        """The device time the heartbeat watchdog expires (or expired)."""
+        with self.lock:
+            return self.last_heartbeat_s + self.heartbeat_timeout_s
 
     def telemetry(self) -> NDArray[np.void]:
         """Every tick since the previous call, as wire samples (kept in the history too)."""

@@ -328,15 +328,17 @@ class DeviceServer:
                     )
 
     def _tick(self) -> None:
-        """One telemetry period: simulate to now, watchdog, send the batch."""
-        samples = self.device.telemetry()
+        """One telemetry period: watchdog (dated at its expiry, as a 500 Hz loop checking
+        it every tick would see it), simulate to now, send the batch."""
         with self._lock:
             session = self._session
         if (
             session is not None
             and self.device.heartbeat_stale()
             and self.device.fault(
-                StateReason.HEARTBEAT_TIMEOUT, f"no heartbeat from {session.peer}"
+                StateReason.HEARTBEAT_TIMEOUT,
+                f"no heartbeat from {session.peer}",
+                self.device.heartbeat_expired_at(),
             )
         ):
             self._log(
@@ -345,6 +347,7 @@ class DeviceServer:
                 "zero, safe state"
             )
             session.send(self.device.state_report())
+        samples = self.device.telemetry()
         if session is None or not len(samples):
             return
         for start in range(0, len(samples), MAX_BATCH_SAMPLES):

@@ -145,6 +145,27 @@ def test_an_unreachable_device_is_one_line(tmp_path: Path) -> None:
     ]
 
 
+def test_checking_with_another_key_fails_authentication_and_runs_nothing_else(
+    tmp_path: Path,
+) -> None:
+    device_key = write_key_file(tmp_path / "device.key")
+    other_key = write_key_file(tmp_path / "other.key")
+    with FaultyDevice(None, device_key) as device:
+        out = tmp_path / "check.json"
+        run = prefex("exo", "check", device.address, "--key-file", other_key, "--json", out)
+    assert run.returncode == 1
+    report = json.loads(out.read_text())
+    assert report["failures"][0] == (
+        f"FAIL authentication: cannot connect with the key: the exoskeleton at "
+        f"{device.address} does not share this key (its reply failed the HMAC check; check "
+        "--key-file on both sides)"
+    )
+    assert [i["verdict"] for i in report["items"]] == ["FAIL"] + ["not run"] * 13
+    assert report["items"][0]["measured"] == (
+        "wrong key: an answer this key cannot verify; wrong proof: an answer this key cannot verify"
+    )
+
+
 # --- the probe against the in-process reference device ----------------------------------
 
 

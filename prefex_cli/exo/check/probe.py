@@ -308,7 +308,10 @@ def try_wrong_proof(address: str, key: bytes, timeout_s: float = 2.0) -> Refusal
         _, hello = channel.encode(Hello(nonce, HOST_NAME))
         sock.sendall(hello)
         decoder = FrameDecoder(auth.hello_key(key))
-        frame = _next_frame(sock, decoder, timeout_s)
+        try:
+            frame = _next_frame(sock, decoder, timeout_s)
+        except (ProtocolViolation, AuthenticationError) as exc:  # e.g. not our key at all
+            return Refusal(False, _unverifiable(exc))
         if frame is None or frame.message_type is not MessageType.DEVICE_HELLO:
             return Refusal(False, "did not answer a correct HELLO with DEVICE_HELLO")
         device_hello = decode_payload(frame.message_type, frame.payload)
@@ -341,7 +344,7 @@ def _answer(
     try:
         frame = _next_frame(sock, decoder, timeout_s)
     except (ProtocolViolation, AuthenticationError) as exc:
-        return Refusal(False, f"an unverifiable frame ({exc})")
+        return Refusal(False, _unverifiable(exc))
     if frame is None:
         return Refusal(False, "closed the connection")
     if frame.message_type is accepted:
@@ -371,3 +374,9 @@ def _next_frame(sock: socket.socket, decoder: FrameDecoder, timeout_s: float) ->
         if not data:
             return None
         decoder.feed(data)
+
+
+def _unverifiable(exc: Exception) -> str:
+    if isinstance(exc, AuthenticationError):
+        return "an answer this key cannot verify"
+    return f"a broken frame ({exc})"

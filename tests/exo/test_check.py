@@ -156,7 +156,7 @@ def test_checking_with_another_key_fails_authentication_and_runs_nothing_else(
     assert run.returncode == 1
     report = json.loads(out.read_text())
     assert report["failures"][0] == (
-        f"FAIL authentication: cannot connect with the key: the exoskeleton at "
+        f"FAIL authentication: cannot connect: the exoskeleton at "
         f"{device.address} does not share this key (its reply failed the HMAC check; check "
         "--key-file on both sides)"
     )

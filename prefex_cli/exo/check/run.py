@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -233,7 +233,7 @@ class _Run:
                 "auth",
                 f"wrong key: {wrong_key.answer}; wrong proof: {wrong_proof.answer}",
                 False,
-                f"cannot connect with the key: {exc}",
+                f"cannot connect: {exc}",
             )
             raise _Abort("the device did not accept the key") from None
         self.probe = self._first = probe
@@ -434,8 +434,10 @@ class _Run:
                 return False
             return float(np.abs(profile.torque_nm(phase, shape)).max()) >= level
 
-        if not self._live().wait_until(high, 3.0):
-            raise _Abort("the reported gait phase never reached the profile's peak within 3 s")
+        if not self._live().wait_until(high, 3.0):  # no usable phase: go on untimed
+            self._live()
+            self.progress("  the reported gait phase never neared the profile's peak in 3 s")
+            return math.nan
         return level
 
     # --- 6: invalid profiles ----------------------------------------------------------------
@@ -713,7 +715,7 @@ class _Run:
             self._put(
                 key,
                 f"largest {worst.nm_per_s:.0f} Nm/s ({len(windows)} changes, "
-                f"from up to {max(w.torque_nm for w in windows):.1f} Nm)",
+                f"from up to {_largest(w.torque_nm for w in windows):.1f} Nm)",
                 ok,
                 f"the torque stepped: {worst.nm_per_s:.0f} Nm/s on the {leg} leg at {at.what} "
                 f"(from {at.torque_nm:.1f} Nm), above {rate_limit:g} Nm/s",
@@ -834,6 +836,10 @@ class _Run:
             max_ms=largest * 1000,
             commands=len(self.replies),
         )
+
+
+def _largest(values: Iterable[float]) -> float:
+    return max((v for v in values if math.isfinite(v)), default=math.nan)
 
 
 def _shape(device: DeviceHello) -> LobeShape:

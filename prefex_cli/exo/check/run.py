@@ -1,6 +1,7 @@
 """``prefex exo check``: drive a device through the contract's situations and measure each item.
 
-The run, against one device address and key (docs/device-check.md tells the story):
+The run, against one device (docs/device-check.md tells the story; an in-process device, the
+simulator or a host plug-in, skips the wire's items 1, 7 and 9 as not applicable):
 
 1. **authentication**: a HELLO under a wrong key and a correct HELLO followed by a wrong proof
    must both be refused; then the real handshake.
@@ -14,8 +15,9 @@ The run, against one device address and key (docs/device-check.md tells the stor
 6. **invalid profiles**: five kinds (peak above the limit, a negative peak, a NaN, a peak time
    past 100 %GC, a zero rise time), each must be refused with ERROR INVALID_PROFILE, the
    connection kept and the motor unchanged.
-7. **heartbeat watchdog**: the heartbeats stop while the torque is high; the torque must be
-   zero within 300 ms + 100 ms of the last heartbeat the device received.
+7. **heartbeat watchdog**: the last heartbeat is sent 300 ms before the profile's torque is
+   predicted high, then none; the torque must be zero within 300 ms + 100 ms of the last
+   heartbeat the device received.
 8. **safe stop**: SAFE_STOP while the torque is high; zero within 100 ms of the device
    applying it.
 9. **reconnection**: the connection is reset while assisting; the device must accept a new
@@ -25,8 +27,9 @@ The run, against one device address and key (docs/device-check.md tells the stor
 Over everything the device sent: **telemetry rate**, **telemetry complete** (no index gap),
 **telemetry jitter** (how late samples arrive beyond the earliest), **command latency**
 (command to ACK), **torque limit** (never above the largest peak commanded), **gait phase**
-(0 %GC at the device's own heel strikes, legs half a cycle apart). ``quick`` shortens the steady
-stretch and repeats each situation once (about 12 s instead of about 30 s).
+(0 %GC at the device's own heel strikes, legs half a cycle apart). ``quick`` shortens the
+steady stretch and repeats each situation once (about 10 s instead of about 23 s against the
+reference device).
 """
 
 from __future__ import annotations

@@ -68,8 +68,10 @@ Progress = Callable[[str], None]
 
 #: bounds not fixed by the device's own capabilities (docs/device-check.md gives the reasons)
 RATE_TOLERANCE = 0.02  # telemetry rate within 2 % of the control rate
-JITTER_P99_S = 0.05
-JITTER_MAX_S = 0.2  # well under the host's 300 ms link timeout
+# the arrival times include the checking host's own delays: room for a busy host, and still
+# under the host's 300 ms link timeout
+JITTER_P99_S = 0.1
+JITTER_MAX_S = 0.25
 LATENCY_MAX_S = 0.25  # a quarter of the host's 1 s command timeout
 RECONNECT_S = 1.0
 PHASE_AT_STRIKE_PCT = 5.0

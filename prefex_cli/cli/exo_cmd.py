@@ -151,7 +151,7 @@ def check(
         finally:
             opened.close()
         console.print(_check_table(report))
-        for line in report.failures:
+        for line in [*report.failures, *(f"note: {n}" for n in report.notes)]:
             console.print(line, markup=False)
         console.print(report.summary(), markup=False)
         if json_out is not None:

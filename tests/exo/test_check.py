@@ -341,3 +341,30 @@ def test_an_in_process_device_that_steps_and_trusts_the_host_is_caught() -> None
     assert any(
         line.startswith("FAIL profile change: the torque stepped") for line in report.failures
     )
+
+
+@pytest.mark.slow
+def test_a_device_that_went_safe_on_its_own_is_re_armed_once_with_a_note() -> None:
+    """As when the checking host stalls past the watchdog: the run goes on, and says so."""
+    import threading
+
+    from prefex_cli.clock import RealClock
+    from prefex_cli.exo.sim.simulated import RealTimeDriver, SimulatedExo
+
+    protocol = ProtocolSpec()
+    exo = SimulatedExo(protocol, RealClock())
+    driver = RealTimeDriver(exo).start()
+    timer = threading.Timer(1.2, exo.safe_stop)  # during the steady stretch, before any window
+    target = in_process("sim", (exo, driver.stop))
+    try:
+        timer.start()
+        report = run_check(target, protocol, CheckSettings(quick=True))
+    finally:
+        timer.cancel()
+        target.close()
+    assert report.passed, report.text()
+    assert report.notes == (
+        "the device went SAFE on its own (safe) while it should have been assisting; the check "
+        "re-armed it (a host stalled for 300 ms makes a correct device do this: run the check "
+        "on a quiet host)",
+    )

@@ -49,6 +49,7 @@ class CheckReport:
     quick: bool
     duration_s: float
     items: tuple[Item, ...]
+    notes: tuple[str, ...] = ()  # what happened that is no verdict (a re-arm, say)
 
     @property
     def passed(self) -> bool:
@@ -92,6 +93,7 @@ class CheckReport:
                 for i in self.items
             ],
             "failures": self.failures,
+            "notes": list(self.notes),
         }
 
     def text(self) -> str:
@@ -101,7 +103,8 @@ class CheckReport:
         ]
         widths = [max(len(r[c]) for r in rows) for c in range(3)]
         lines = ["  ".join(r[c].ljust(widths[c]) for c in range(3)) + "  " + r[3] for r in rows]
-        return "\n".join([*lines, *self.failures, self.summary()])
+        notes = [f"note: {n}" for n in self.notes]
+        return "\n".join([*lines, *self.failures, *notes, self.summary()])
 
 
 def _json_value(value: Value) -> Value:

@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from ...errors import AuthenticationError, DeviceError, PrefexError
 from ...profiles import LobeShape, Smoothing, TorqueProfile
 from ...protocol import ProtocolSpec
+from ..device import LinkState
 from ..link.capabilities import FAULT_RAMP_MS, HEARTBEAT_TIMEOUT_MS, check_device
 from ..link.messages import (
     SAMPLE_DTYPE,
@@ -150,6 +151,7 @@ class _Run:
         self.second: WireProbe | None = None  # after the dropped link
         self.peak_nm = 0.0
         self.current: TorqueProfile | None = None
+        self.notes: list[str] = []
 
     # --- the run ----------------------------------------------------------------------------
 
@@ -193,6 +195,7 @@ class _Run:
             self.settings.quick,
             now_s() - started,
             items,
+            tuple(self.notes),
         )
 
     def _put(
@@ -361,20 +364,46 @@ class _Run:
             time.sleep(min(0.02, max(0.0, end - now_s())))
 
     def _wait_high(self, fraction: float = HIGH_FRACTION) -> float:
-        """Wait until |tau| >= fraction of the current profile's peak; that |tau| (Nm)."""
+        """Wait until |tau| >= fraction of the current profile's peak; that |tau| (Nm).
+
+        A device found SAFE on its own (its watchdog fired because this host stalled, say) is
+        re-armed once, with a note in the report."""
         assert self.current is not None
         level = fraction * max(self.current.features[0], self.current.features[3])
-        probe = self._live()
-        if not probe.wait_until(
-            lambda s: float(np.abs(s["torque_command_nm"]).max()) >= level, 3.0
-        ):
+        for attempt in (1, 2):
+            probe = self._live()
+            if probe.wait_until(
+                lambda s: float(np.abs(s["torque_command_nm"]).max()) >= level, 3.0
+            ):
+                latest = probe.latest
+                return float(np.abs(latest["torque_command_nm"]).max()) if latest else 0.0
             self._live()
-            raise _Abort(
-                f"the torque never reached {level:.3g} Nm within 3 s while assisting "
-                f"with {self.current.label} (peak {self.peak_nm:g} Nm)"
+            why = self._safe_on_its_own()
+            if attempt == 2 or why is None:
+                raise _Abort(
+                    f"the torque never reached {level:.3g} Nm within 3 s while assisting "
+                    f"with {self.current.label} (peak {self.peak_nm:g} Nm)"
+                )
+            self.notes.append(
+                f"the device went SAFE on its own ({why}) while it should have been assisting; "
+                "the check re-armed it (a host stalled for 300 ms makes a correct device do "
+                "this: run the check on a quiet host)"
             )
-        latest = probe.latest
-        return float(np.abs(latest["torque_command_nm"]).max()) if latest is not None else 0.0
+            self.progress(f"  the device went SAFE on its own ({why}): re-arming")
+            self._rearm_and_assist()
+        raise AssertionError("unreachable")
+
+    def _safe_on_its_own(self) -> str | None:
+        """The reason the device is SAFE now, if it is and the check did not ask for it."""
+        probe = self._live()
+        if isinstance(probe, WireProbe):
+            if not probe.states:
+                return None
+            state = probe.states[-1][1]
+            if state.state is DeviceState.SAFE and state.reason is not StateReason.HOST_SAFE_STOP:
+                return state.reason.name.lower()
+            return None
+        return "safe" if probe.exo.link_state() is LinkState.SAFE else None
 
     def _window(self, what: str, reply: Reply, torque: float) -> _Window:
         probe = self._live()

@@ -75,6 +75,7 @@ JITTER_P99_S = 0.1
 JITTER_MAX_S = 0.25
 LATENCY_MAX_S = 0.25  # a quarter of the host's 1 s command timeout
 RECONNECT_S = 1.0
+NOTICE_DROP_S = 0.05  # for the device to see its link reset (the ramp bound counts from then)
 PHASE_AT_STRIKE_PCT = 5.0
 LEGS_APART_PCT = (40.0, 60.0)
 SLOPE_TOLERANCE = 1.005  # f32 telemetry rounding
@@ -688,7 +689,7 @@ class _Run:
         self.second = second
         took_s = now_s() - dropped
         self.probe = second  # _live, _send now use it
-        ramp_s = FAULT_RAMP_MS / 1000
+        ramp_s = FAULT_RAMP_MS / 1000 + NOTICE_DROP_S
         second.wait_until(lambda s: float(s["device_time_s"]) > dropped_device + ramp_s + 0.2, 1.5)
         samples, _ = second.samples()
         after = samples["device_time_s"].astype(float) > dropped_device + ramp_s
@@ -911,7 +912,8 @@ _ITEMS: tuple[tuple[str, str, str], ...] = (
     (
         "reconnect",
         "reconnection",
-        f"within {RECONNECT_S:g} s, SAFE, torque 0 {FAULT_RAMP_MS} ms after the drop",
+        f"within {RECONNECT_S:g} s, SAFE, torque 0 {FAULT_RAMP_MS} + "
+        f"{NOTICE_DROP_S * 1000:.0f} ms after the drop",
     ),
     (
         "phase",

@@ -108,6 +108,9 @@ class LiveDisplay:
         )
         # the phase's own prompt comes in the same frame as its header (re-shown after a pause)
         self.prompt_text = info.prompt
+        # the phase starts now: its first frame counts from its start, not from the last tick
+        # (which could be a step earlier: a 2 s window read 0:03)
+        self.now_s = max(self.now_s, info.starts_s)
         if not same_phase:  # a new phase: what belonged to the last one goes
             self.notices.clear()
             if self.answer is not None and self.answer.comparison != info.comparison:
@@ -128,6 +131,7 @@ class LiveDisplay:
         self._draw()
 
     def paused(self, paused: bool, now_s: float) -> None:
+        self.now_s = now_s
         self.paused_at_s = now_s if paused else None
         if not paused:
             self.prompt_text = None
@@ -189,8 +193,9 @@ class LiveDisplay:
             head.append("assistance off", "magenta")
         if info.attempt:
             head.append(f" · repeat {info.attempt}", "yellow")
-        if info.session_ends_s is not None:
-            head.append(f" · session {clock_text(info.session_ends_s - now)} left")
+        session_left = info.session_left_s(now)
+        if session_left is not None:
+            head.append(f" · session {clock_text(session_left)} left")
         return head
 
     def render(self) -> Panel:

@@ -2,7 +2,8 @@
 
 Used by the learning session and by validation alike. The answer comes either from a
 simulated participant (who gets the two trials they walked) or from the experimenter's keys
-(A, B, =), and can be changed until the answer phase ends.
+(A, B, =), and can be changed until the answer phase ends; an answer that comes after the
+window has run out opens it again for LATE_ANSWER_GRACE_S, so that it too can be changed.
 """
 
 from __future__ import annotations
@@ -22,6 +23,13 @@ from .phases import PhaseDriver
 
 _ANSWER_KEYS = {Key.A: Answer.A, Key.B: Answer.B, Key.EQUAL: Answer.EQUAL}
 ANSWER_PROMPT = "Ask the participant: A or B?"  # the keys line lists the keys
+#: After an answer that came when the answer window had already run out, the window stays
+#: open this long, so a mistyped key can still be changed before the next comparison starts.
+LATE_ANSWER_GRACE_S = 2.0
+LATE_ANSWER_PROMPT = (
+    f"Answer taken after the window: another answer key within {LATE_ANSWER_GRACE_S:g} s "
+    "changes it; then the next comparison starts."
+)
 
 #: Builds the simulated participant for a comparison and attempt (None: interactive).
 ParticipantFor = Callable[[int, int], Participant] | None
@@ -42,7 +50,7 @@ class ComparisonPlan:
     number: int
     total: int
     attempt: int = 0
-    session_ends_s: float | None = None  # the estimated end of the whole session
+    later_s: float | None = None  # session time of the comparisons after this one
 
 
 class ComparisonRunner:
@@ -69,14 +77,19 @@ class ComparisonRunner:
             (Phase.GAP, None, timing.gap_s),
             (Phase.TRIAL_B, profile_b, timing.trial_s),
         )
+        after_s = timing.comparison_s
         for phase, profile, duration_s in steps:
+            after_s -= duration_s
             if profile is not None and not driver.command(partial(driver.exo.set_profile, profile)):
                 self._repeat(plan.number, PhaseOutcome.LINK_LOST)
                 return None
             label = "off" if profile is None else _name(profile)
             on = profile is not None
             result = driver.run(
-                _info(plan, phase, label), duration_s, on, None if profile is None else profile.id
+                _info(plan, phase, label, after_s),
+                duration_s,
+                on,
+                None if profile is None else profile.id,
             )
             if result.outcome is not PhaseOutcome.COMPLETED:
                 self._repeat(plan.number, result.outcome)
@@ -114,7 +127,7 @@ class ComparisonRunner:
                 return True
             return False
 
-        info = _info(plan, Phase.ANSWER, "off")
+        info = _info(plan, Phase.ANSWER, "off", 0.0)
         if self.participant_for is not None:
             take(self.participant_for(plan.number, plan.attempt).answer(trial_a, trial_b))
             result = driver.run(info, self.timing.answer_s, False, None)
@@ -127,6 +140,7 @@ class ComparisonRunner:
                 on_key=on_key,
                 until=lambda: bool(given),
                 prompt=ANSWER_PROMPT,
+                late=(LATE_ANSWER_GRACE_S, LATE_ANSWER_PROMPT),
             )
         if result.outcome is not PhaseOutcome.COMPLETED:
             self._repeat(plan.number, result.outcome)
@@ -139,17 +153,11 @@ class ComparisonRunner:
         self.driver.observer.notice(f"Repeating comparison {number}.")
 
 
-def _info(plan: ComparisonPlan, phase: Phase, label: str) -> PhaseInfo:
+def _info(plan: ComparisonPlan, phase: Phase, label: str, after_s: float) -> PhaseInfo:
+    """``after_s``: what the comparison still takes once this phase ends."""
+    later = None if plan.later_s is None else plan.later_s + after_s
     return PhaseInfo(
-        phase,
-        plan.title,
-        plan.number,
-        plan.total,
-        label,
-        0.0,
-        0.0,
-        plan.attempt,
-        plan.session_ends_s,
+        phase, plan.title, plan.number, plan.total, label, 0.0, 0.0, plan.attempt, after_s=later
     )
 
 

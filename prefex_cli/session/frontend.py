@@ -67,7 +67,9 @@ class PhaseInfo:
     starts_s: float
     ends_s: float
     attempt: int = 0
-    session_ends_s: float | None = None  # when the whole session should end (an estimate)
+    #: session time the rest of the session takes once this phase ends, every later phase at
+    #: its own length (None: not a session, e.g. the familiarization walk)
+    after_s: float | None = None
     prompt: str | None = None  # what is expected of the people for the length of the phase
 
     @property
@@ -75,9 +77,17 @@ class PhaseInfo:
         return PHASE_WORDS[self.phase]
 
     def moved(self, by_s: float) -> PhaseInfo:
-        """The same phase with its deadlines moved later (after a pause)."""
-        ends = None if self.session_ends_s is None else self.session_ends_s + by_s
-        return replace(self, ends_s=self.ends_s + by_s, session_ends_s=ends)
+        """The same phase with its deadline moved later (after a pause)."""
+        return replace(self, ends_s=self.ends_s + by_s)
+
+    def session_left_s(self, now_s: float) -> float | None:
+        """How long the session has to go at ``now_s`` if nothing is repeated and every answer
+        comes in its window: what is left of this phase, then the phases after it. It stands
+        still while a phase waits past its end (a late answer) and while paused (the display
+        holds ``now_s`` at the pause)."""
+        if self.after_s is None:
+            return None
+        return max(0.0, self.ends_s - now_s) + self.after_s
 
 
 @dataclass(frozen=True)

@@ -150,12 +150,16 @@ class PhaseDriver:
         until: Callable[[], bool] | None = None,
         stop_early: Callable[[], bool] | None = None,
         prompt: str | None = None,
+        late: tuple[float, str] | None = None,
     ) -> PhaseResult:
         """Run a phase for ``duration_s`` of session time from now (longer if ``until`` is not
         yet true, shorter once ``stop_early`` is true); ``info`` gets its start and end times.
 
         ``on_key`` sees every key but Q, P and R and returns False for keys it does not accept
         (the display then says why). ``prompt`` is shown for the length of the phase.
+        ``late`` = (grace_s, prompt): when ``until`` comes true only after the phase's end
+        (a late answer), the phase goes on for grace_s more, that prompt on the screen, so
+        the key can still be changed.
         """
         now = self.clock.now_s()
         info = replace(info, starts_s=now, ends_s=now + duration_s, prompt=prompt)
@@ -166,12 +170,14 @@ class PhaseDriver:
         halfway: float | None = (info.starts_s + info.ends_s) / 2
         blocks: list[TelemetryBlock] = []
         outcome = PhaseOutcome.COMPLETED
+        waited = False  # the phase ran past its end waiting for ``until``
         if not self.command(lambda: self.exo.set_assistance(assist)):
             outcome = PhaseOutcome.LINK_LOST
         while outcome is PhaseOutcome.COMPLETED:
             now = self.clock.now_s()
             if now >= info.ends_s and (until is None or until()):
                 break
+            waited = waited or now >= info.ends_s
             if now >= info.ends_s and self._no_more_input():
                 raise SessionAborted("waiting for a key, but the scripted keys ran out")
             if stop_early is not None and stop_early():
@@ -192,6 +198,10 @@ class PhaseDriver:
             elif action is KeyAction.PAUSE:
                 info = info.moved(self._pause(info, assist))
                 self.observer.phase_started(info)
+            if waited and late is not None and until is not None and until():
+                waited, (grace_s, late_prompt) = False, late
+                info = replace(info, ends_s=self.clock.now_s() + grace_s, prompt=late_prompt)
+                self.observer.phase_started(info)  # the same phase, its end moved
         end = PhaseEnd(info.phase, info.comparison, profile_id, info.attempt, outcome)
         self.event(end)
         return PhaseResult(outcome, TelemetryBlock.concat(blocks))

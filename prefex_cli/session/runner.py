@@ -111,7 +111,7 @@ class SessionRunner:
             attempt = 0
             while True:
                 plan = ComparisonPlan(
-                    f"Comparison {number} {of}", number, total, attempt, self._ends_s(number)
+                    f"Comparison {number} {of}", number, total, attempt, self._later_s(number)
                 )
                 result = self.comparisons.run(plan, self.batch.profiles[i], self.batch.profiles[j])
                 if result is not None:
@@ -131,11 +131,10 @@ class SessionRunner:
         early = decision.stop and decision.comparisons < self.most_comparisons
         return decision.reason if early else None
 
-    def _ends_s(self, number: int) -> float:
-        """When the session should end if nothing is repeated: the comparisons left from now,
-        each at its minimum length."""
-        left = self.most_comparisons - number + 1
-        return self.driver.clock.now_s() + left * self.protocol.timing.comparison_s
+    def _later_s(self, number: int) -> float:
+        """The session time of the comparisons after comparison ``number``, each at its own
+        length (the session's most, if the stopping rule ends it sooner the screen says so)."""
+        return (self.most_comparisons - number) * self.protocol.timing.comparison_s
 
     def _learn(self, number: int, pair: tuple[int, int], answer: Answer) -> None:
         """Update the belief, decide whether to stop, choose the next pair (while the person

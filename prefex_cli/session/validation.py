@@ -93,13 +93,12 @@ def walk_validation(
         )
         attempt = 0
         while True:
-            left = total - trial.index
             plan = ComparisonPlan(
                 f"Validation {trial.index + 1} of {total} ({trial.group})",
                 trial.index + 1,
                 total,
                 attempt,
-                driver.clock.now_s() + left * comparison_s,
+                (total - trial.index - 1) * comparison_s,
             )
             outcome = comparisons.run(plan, first, second)
             if outcome is not None:

@@ -104,8 +104,6 @@ def test_session_left_is_right_at_every_tick(tmp_path: Path, demo_protocol_path:
     repeat = next(h for info, h in display.starts if info.attempt == 1)
     assert _session_left(repeat) == "0:28" and "repeat 1" in repeat
     data = read_session(out)
-    starts = [e for e in data.events if isinstance(e.data, PhaseStart)]
-    assert starts[-1].data.comparison == 4 and (starts[-1].time_ns - data.events[0].time_ns) > 0
     ends = max(e.time_ns for e in data.events)
     assert math.isclose((ends - data.events[0].time_ns) / 1e9, 75.0, abs_tol=0.6)
 

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.errors import ProtocolError
 from prefex_cli.protocol import TOP_LEVEL_KEYS, ProtocolSpec, load_protocol, protocol_from_text
 from prefex_cli.protocol_ranges import FEATURE_BOUNDS, RANGES, STUDY_DAY_H

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.errors import UsageError
 from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.stopping import StopRule

@@ -1,53 +1,34 @@
-"""What every command shares: the consoles, error translation, option parsing helpers.
-
-The rich consoles (``console``, ``err_console``) are made when a command first names them:
-importing rich's console costs about 20 ms, which a command that prints plain lines
-(``prefex inspect``) and a run without an error never pay.
-"""
+"""What every command shares: the consoles, error translation, option parsing helpers."""
 
 from __future__ import annotations
 
 import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
-from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import typer
+from rich.console import Console
 
 from ..errors import PrefexError, SessionAborted, UsageError
 
 if TYPE_CHECKING:  # loaded by the commands that use them, not by every command
-    from rich.console import Console
     from rich.table import Table
 
     from ..protocol import ProtocolSpec
 
 _state = {"debug": False}
 
-
-@cache
-def _console(stderr: bool) -> Console:
-    from rich.console import Console
-
-    if stderr:
-        return Console(stderr=True, highlight=False)
-    return Console(highlight=False, soft_wrap=True)
-
-
-def __getattr__(name: str) -> Console:
-    """``console`` (stdout) and ``err_console`` (stderr), made on first use."""
-    if name == "console":
-        return _console(False)
-    if name == "err_console":
-        return _console(True)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+#: What commands print (stdout): its lines are never cut, they wrap as the terminal wraps.
+console = Console(highlight=False, soft_wrap=True)
+#: Errors, warnings and progress (stderr).
+err_console = Console(stderr=True, highlight=False)
 
 
 def error_line(text: str) -> None:
     """One line on stderr as it is (no markup), through the error console."""
-    _console(True).print(text, markup=False, soft_wrap=True)
+    err_console.print(text, markup=False, soft_wrap=True)
 
 
 def set_debug(debug: bool) -> None:
@@ -79,7 +60,7 @@ def user_errors() -> Iterator[None]:
         if _state["debug"]:
             raise
         how = str(exc) or "Ctrl-C"
-        _console(True).print(f"Stopped: interrupted ({how}).", markup=False)
+        err_console.print(f"Stopped: interrupted ({how}).", markup=False)
         raise typer.Exit(130) from None
 
 
@@ -89,7 +70,7 @@ def usage_error_code(exc: BaseException) -> int:
     Ctrl-C outside a command's own handling one ``Stopped:`` line; returns the exit code.
     Anything else (a bug) is raised again, with its traceback."""
     if isinstance(exc, KeyboardInterrupt):
-        _console(True).print("Stopped: interrupted (Ctrl-C).", markup=False)
+        err_console.print("Stopped: interrupted (Ctrl-C).", markup=False)
         return 130
     message = getattr(exc, "format_message", None)
     if not callable(message) or _state["debug"]:

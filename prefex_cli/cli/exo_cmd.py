@@ -17,7 +17,9 @@ def register(app: typer.Typer) -> None:
     app.add_typer(exo_app, name="exo")
 
 
-@exo_app.command("serve")
+@exo_app.command(
+    "serve", short_help="Serve the simulated exoskeleton over the wire protocol until Ctrl-C."
+)
 def serve(
     host: str = typer.Option(
         "127.0.0.1",

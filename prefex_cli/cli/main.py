@@ -1,11 +1,13 @@
-"""The ``prefex`` command: one sub-command per module, loaded only when it runs.
+"""The ``prefex`` command: a plain typer app, one sub-command per module.
 
-``prefex --help`` lists the commands from :data:`COMMANDS` (name, module, one-line help)
-without importing any command module; running a command imports its module alone (``prefex
-protocol check`` never loads the learner, the simulator or matplotlib). A command module
-registers itself on a typer app as before (``register(app)``); :class:`LazyCommands` calls it
-on a private app the first time the command is needed. tests/cli/test_main.py checks that each
-one-line help here is the command's own.
+Each command module (``cli/<name>_cmd.py``) adds its commands with ``register(app)``.
+:func:`make_app` builds the app; ``prefex`` (:func:`main`) loads only the module of the
+command it runs and lists the others by their one-line help (:data:`COMMANDS`) without
+importing them, because importing every command module (the learner, numpy, the session
+machinery, matplotlib's friends) takes about 0.4 s, which ``prefex --help`` and ``prefex
+protocol check`` would pay on every run (bench/startup.py measures the budgets). That is the
+whole pattern: a stand-in command that only carries the listed help, plain typer otherwise.
+The app the tests drive in process (``cli/app.py``) has every command loaded.
 """
 
 from __future__ import annotations
@@ -13,8 +15,8 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, cast
 
 # prefex's matrices are small: a second BLAS thread only spins and slows the learner 2-5x on a
 # 2-core machine. Set before numpy loads; an explicit setting in the environment wins.
@@ -22,7 +24,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import typer
-from typer.core import TyperCommand, TyperGroup
 
 from .. import __version__
 
@@ -89,82 +90,50 @@ COMMANDS: tuple[CommandEntry, ...] = (
         "exo", "exo_cmd", "The networked exoskeleton: a reference device server and keys."
     ),
 )
-_BY_NAME = {entry.name: entry for entry in COMMANDS}
+ALL = frozenset(entry.name for entry in COMMANDS)
+_SUMMARIES = {entry.name: entry.summary for entry in COMMANDS}
 
-
-#: What a command is once loaded (typer's subclasses of its click Command and Group).
-Command = TyperCommand | TyperGroup
-
-
-def load_command(name: str) -> Command:
-    """The real command ``name``: its module imported and registered on a private app."""
-    entry = _BY_NAME[name]
-    module = importlib.import_module(f"{__package__}.{entry.module}")
-    private = typer.Typer(rich_markup_mode=None, **_SHARED)  # plain help, as the root's
-    module.register(private)
-    group = typer.main.get_group(private)
-    command = group.commands.get(name)
-    if command is None:  # a module that stopped registering the name it is listed under
-        raise RuntimeError(f"prefex_cli.cli.{entry.module} does not register {name!r}")
-    # once loaded, the real command stands in the listing: the listed line, not its docstring
-    # cut to the width (a process that ran a command and then lists them, as tests do)
-    command.short_help = entry.summary
-    return cast(Command, command)
-
-
-class _Listed(TyperCommand):
-    """A command as ``prefex --help`` lists it; parsing its arguments loads the real one, so
-    the context it returns (and runs) is the real command's."""
-
-    def __init__(self, entry: CommandEntry) -> None:
-        super().__init__(entry.name, help=entry.summary, short_help=entry.summary)
-
-    def make_context(
-        self,
-        info_name: str | None,
-        args: list[str],
-        parent: Any = None,
-        **extra: Any,
-    ) -> Any:  # typer's (vendored) click Context
-        real = LazyCommands.loaded(self.name or "")
-        return real.make_context(info_name, args, parent=parent, **extra)
-
-
-class LazyCommands(TyperGroup):
-    """The root group: lists :data:`COMMANDS`, imports a command's module when it is run."""
-
-    _loaded: ClassVar[dict[str, Command]] = {}
-
-    def __init__(self, **attrs: Any) -> None:
-        super().__init__(**attrs)
-        # typer suggests close names for a typo from ``commands``: list every command there
-        self.commands.update({entry.name: _Listed(entry) for entry in COMMANDS})
-
-    @classmethod
-    def loaded(cls, name: str) -> Command:
-        if name not in cls._loaded:
-            cls._loaded[name] = load_command(name)
-        return cls._loaded[name]
-
-    def get_command(self, ctx: Any, cmd_name: str) -> Any:
-        return self._loaded.get(cmd_name) or self.commands.get(cmd_name)
-
-
-_SHARED: dict[str, Any] = {
-    "pretty_exceptions_enable": False,
-    "context_settings": {"help_option_names": ["-h", "--help"]},
-}
-app = typer.Typer(
-    name="prefex",
-    cls=LazyCommands,
-    help="Learn which hip exoskeleton assistance a person prefers, in about fifteen minutes of "
+_HELP = (
+    "Learn which hip exoskeleton assistance a person prefers, in about fifteen minutes of "
     "pairwise comparisons (Ramella, Ijspeert, Bouri). Runs on a built-in simulator or a "
-    "networked device.",
-    no_args_is_help=True,
-    add_completion=True,
-    rich_markup_mode=None,  # plain help: flags without a type, no boxes
-    **_SHARED,
+    "networked device."
 )
+
+
+def make_app(loaded: Collection[str] = ALL) -> typer.Typer:
+    """The ``prefex`` app with the commands named in ``loaded`` registered by their modules;
+    every other command stands in by its listed help only (enough for ``prefex --help`` and
+    for typer's suggestion on a typo)."""
+    app = typer.Typer(
+        name="prefex",
+        help=_HELP,
+        no_args_is_help=True,
+        add_completion=True,
+        rich_markup_mode=None,  # plain help: flags without a type, no boxes
+        pretty_exceptions_enable=False,
+        context_settings={"help_option_names": ["-h", "--help"]},
+    )
+    app.callback()(_root)
+    registered: set[str] = set()
+    for entry in COMMANDS:
+        if entry.name not in loaded:
+            app.command(entry.name, help=entry.summary, short_help=entry.summary)(_stand_in)
+        elif entry.module not in registered:
+            importlib.import_module(f"{__package__}.{entry.module}").register(app)
+            registered.add(entry.module)
+    # the listing shows each command's summary whole: click would cut a docstring's first
+    # sentence at the 80-column help width ("...then the paper's...")
+    for command in app.registered_commands:
+        if command.name in _SUMMARIES:
+            command.short_help = _SUMMARIES[command.name]
+    for group in app.registered_groups:
+        if group.name in _SUMMARIES:
+            group.short_help = _SUMMARIES[group.name]
+    return app
+
+
+def _stand_in() -> None:
+    """Never runs: :func:`main` loads the command it is about to run."""
 
 
 def _version(value: bool) -> None:
@@ -173,7 +142,6 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
 def _root(
     debug: bool = typer.Option(
         False, "--debug", help="Show tracebacks instead of one-line errors."
@@ -182,15 +150,26 @@ def _root(
         False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
     ),
 ) -> None:
-    from .common import set_debug  # the consoles and error handling, loaded with a command
+    from .common import set_debug
 
     set_debug(debug)
 
 
+def command_named(args: Sequence[str]) -> str | None:
+    """The command ``prefex ARGS`` runs: the first word that names one (None: ``--help``,
+    ``--version``, a typo)."""
+    return next((arg for arg in args if arg in ALL), None)
+
+
 def main() -> None:
     """Run the command; a usage mistake (a missing option, a bad value) is one ``Error:`` line,
-    as every other error is, exit code 2. The consoles load only for such a line (``prefex
-    --help`` imports no command and no rich console)."""
+    as every other error is, exit code 2. Shell completion (typer sets ``_PREFEX_COMPLETE``)
+    loads every command, so that their options and values complete."""
+    if os.environ.get("_PREFEX_COMPLETE"):
+        app = make_app()
+    else:
+        name = command_named(sys.argv[1:])
+        app = make_app(() if name is None else (name,))
     try:
         code = app(standalone_mode=False)
     except (Exception, KeyboardInterrupt) as exc:

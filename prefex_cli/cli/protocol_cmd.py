@@ -1,8 +1,8 @@
 """``prefex protocol check|show|prior``: validate a protocol file, print it resolved, or fit
 the beta prior the lab's earlier sessions call for.
 
-Plain lines (no rich console: about 20 ms of start-up, a fifth of what the command adds to its
-imports); the feature table is laid out as rich lays out a table without a box.
+Plain lines, so that a log or a pipe gets them as the terminal does; the feature table is laid
+out as rich lays out a table without a box.
 """
 
 from __future__ import annotations
@@ -33,7 +33,9 @@ def register(app: typer.Typer) -> None:
     app.add_typer(protocol_app, name="protocol")
 
 
-@protocol_app.command("check")
+@protocol_app.command(
+    "check", short_help="Validate a protocol file against every documented range, and summarize it."
+)
 def check(
     path: Path = typer.Argument(..., metavar="PROTOCOL", help="The protocol YAML file."),
     strict: bool = typer.Option(
@@ -110,7 +112,9 @@ def show(
         typer.echo(yaml.safe_dump(spec.to_dict(), sort_keys=False), nl=False)
 
 
-@protocol_app.command("prior")
+@protocol_app.command(
+    "prior", short_help="Fit learning.beta_prior to the answers of earlier participants."
+)
 def prior(
     paths: list[Path] = typer.Argument(
         ...,

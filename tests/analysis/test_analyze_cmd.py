@@ -11,7 +11,7 @@ import pytest
 from mcap.writer import Writer
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.log.channels import METADATA_RECORD, METADATA_TOPIC
 from prefex_cli.log.reader import read_session
 

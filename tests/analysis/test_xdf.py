@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from prefex_cli.analysis.xdf import read_xdf
 from prefex_cli.analysis.xdf_import import import_xdf
 from prefex_cli.analysis.xdf_mocap import XdfOptions
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.errors import SessionFileError, UsageError
 from prefex_cli.log.reader import read_session
 from tests.support.lab_recording import (

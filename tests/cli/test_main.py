@@ -1,16 +1,20 @@
-"""The lazily loading ``prefex`` group: every command listed with its own one-line help, and each
-command importing only what it uses (checked with ``python -X importtime``, not with timings)."""
+"""The ``prefex`` app: every command listed with its own one-line help, the same listing
+whether the commands are loaded or stand in, and the process loading the command it runs.
+(How long start-up takes is bench/startup.py's, against its budgets, not a test's.)"""
 
 from __future__ import annotations
 
 import importlib
+import subprocess
+import sys
 
 import pytest
 import typer
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import COMMANDS, app, load_command
-from tests.support.imports import imported_modules
+from prefex_cli.cli.app import app
+from prefex_cli.cli.main import COMMANDS, command_named, make_app
+from tests.support.terminal import REPO
 
 runner = CliRunner()
 
@@ -19,10 +23,16 @@ def _first_paragraph(text: str) -> str:
     return " ".join(text.strip().split("\n\n")[0].split())
 
 
+def _command(name: str) -> typer.core.TyperCommand | typer.core.TyperGroup:
+    group = typer.main.get_group(app)
+    command = group.commands[name]
+    assert isinstance(command, typer.core.TyperCommand | typer.core.TyperGroup)
+    return command
+
+
 @pytest.mark.parametrize("entry", COMMANDS, ids=lambda e: e.name)
 def test_each_listed_help_is_the_commands_own(entry) -> None:
-    command = load_command(entry.name)
-    assert entry.summary == _first_paragraph(command.help or "")
+    assert entry.summary == _first_paragraph(_command(entry.name).help or "")
 
 
 def test_every_registered_command_is_listed_under_its_module() -> None:
@@ -36,61 +46,48 @@ def test_every_registered_command_is_listed_under_its_module() -> None:
     assert registered == listed
 
 
-def _assert_lists_every_command() -> None:
-    result = runner.invoke(app, ["--help"], env={"COLUMNS": "200"})
+def _listing(of: typer.Typer) -> list[str]:
+    result = runner.invoke(of, ["--help"], env={"COLUMNS": "200"})
     assert result.exit_code == 0
-    listing = " ".join(result.output.split("Commands:")[1].split())  # lines wrap at 80
+    return result.output.split("Commands:")[1].split("\n")
+
+
+def test_help_lists_every_command_whole_loaded_or_not() -> None:
+    """The listing of the app with every command loaded and of the one ``prefex --help``
+    runs (every command a stand-in) are the same lines, each the command's own summary."""
+    listing = " ".join(" ".join(_listing(app)).split())
     for entry in COMMANDS:
         assert f" {entry.name} {entry.summary}" in f" {listing}", entry.name
+    assert _listing(make_app(())) == _listing(app)
 
 
-def test_help_lists_every_command_and_a_typo_gets_a_suggestion() -> None:
-    _assert_lists_every_command()
-    typo = runner.invoke(app, ["analize"])
+def test_a_typo_gets_a_suggestion() -> None:
+    typo = runner.invoke(make_app(()), ["analize"])
     assert typo.exit_code == 2
     assert "Did you mean 'analyze'?" in typo.output
 
 
-def test_help_lists_the_same_lines_after_commands_ran_in_the_process() -> None:
-    """A loaded command replaces its listed stand-in; its line must stay whole, not be its
-    docstring cut to the width (the suite runs commands in process before listing them)."""
-    for entry in COMMANDS:
-        assert runner.invoke(app, [entry.name, "--help"]).exit_code == 0, entry.name
-    _assert_lists_every_command()
+def test_the_command_run_is_the_first_word_naming_one() -> None:
+    assert command_named(["--debug", "inspect", "run"]) == "inspect"
+    assert command_named(["--help"]) is None
+    assert command_named(["analize"]) is None
 
 
-def test_help_imports_no_command_and_no_numpy() -> None:
-    modules = imported_modules("--help")
-    ours = {m for m in modules if m.startswith("prefex_cli")}
-    assert ours == {"prefex_cli", "prefex_cli.cli", "prefex_cli.cli.main"}
-    assert "numpy" not in modules
+def test_the_process_runs_the_command_it_loaded() -> None:
+    """The real process: a command's own help (not its stand-in's), --version, a typo."""
 
+    def prefex(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "prefex_cli", *args],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
 
-def test_protocol_check_loads_neither_the_learner_nor_the_analysis() -> None:
-    modules = imported_modules("protocol", "check", "protocols/demo.yaml")
-    assert "prefex_cli.protocol" in modules
-    for heavy in (
-        "scipy",
-        "matplotlib",
-        "mcap",
-        "prefex_cli.learning.likelihood",
-        "prefex_cli.records.session",  # a protocol needs no session records
-        "prefex_cli.records.events",
-        "prefex_cli.session",
-        "prefex_cli.exo",
-        "prefex_cli.analysis",
-        "prefex_cli.cli.demo_cmd",
-    ):
-        assert heavy not in modules, heavy
-
-
-def test_inspect_loads_neither_numpy_nor_rich_nor_the_mcap_package() -> None:
-    """A finished file is read through its summary by prefex's own struct reading, its records
-    without the telemetry (no numpy arrays), and the report is plain lines: no numpy, no rich
-    console, no mcap package (about 60 ms of imports). A session and a validation file."""
-    modules = imported_modules(
-        "inspect", "sample_sessions/S1-session.mcap", "sample_sessions/S1-validation.mcap"
-    )
-    assert {"prefex_cli.log.inspect", "prefex_cli.log.chain"} <= modules
-    for heavy in ("numpy", "rich", "rich.console", "mcap", "mcap.reader", "scipy", "matplotlib"):
-        assert heavy not in modules, heavy
+    shown = prefex("inspect", "--help")
+    assert shown.returncode == 0 and "Usage: python -m prefex_cli inspect" in shown.stdout
+    assert "FILE" in shown.stdout
+    assert prefex("--version").stdout.startswith("prefex ")
+    typo = prefex("analize")
+    assert typo.returncode == 2 and "Did you mean 'analyze'?" in typo.stderr

@@ -1,5 +1,5 @@
 """`prefex protocol check`: the exact summary of the demo protocol (the feature table laid out
-as rich laid it out before the command dropped rich), printed without loading rich."""
+as rich lays out a table without a box)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,8 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.cli.protocol_cmd import table_lines
-from tests.support.imports import imported_modules
 
 ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()
@@ -40,9 +39,3 @@ def test_a_column_is_as_wide_as_its_widest_cell() -> None:
         " ccc  d  ",
         " " * 9,
     ]
-
-
-def test_check_loads_no_rich() -> None:
-    modules = imported_modules("protocol", "check", "protocols/demo.yaml")
-    assert "prefex_cli.protocol" in modules  # (a module importlib loads is not listed)
-    assert not {m for m in modules if m == "rich" or m.startswith("rich.")}

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.learning.settings import LearnerSettings
 from prefex_cli.protocol import load_protocol
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.cli.session_cmd import feature_value
 from prefex_cli.errors import SessionFileError
 from prefex_cli.log.reader import read_session

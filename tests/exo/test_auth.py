@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.exo.link import auth
 from prefex_cli.exo.link.auth import KeyFileError, load_key, parse_key_text, write_key_file
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.clock import RealClock
 from prefex_cli.errors import AuthenticationError, LinkLost
 from prefex_cli.exo.device import LinkState

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.errors import InvalidSetting, ProtocolError
 from prefex_cli.learning.models import LearningModel
 from prefex_cli.learning.settings import LearnerSettings

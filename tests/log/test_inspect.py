@@ -8,7 +8,7 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from prefex_cli.answers import Answer
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.log.writer import SessionWriter
 from prefex_cli.records.events import SessionEnd, ValidationResult, ValidationTrial
 from prefex_cli.records.session import SessionKind, ValidationSource

@@ -20,7 +20,6 @@ from prefex_cli.log.scan import scan_file
 from prefex_cli.log.writer import SessionWriter
 from prefex_cli.records.events import AnswerTaken, Phase, PhaseStart, SessionEnd
 from prefex_cli.records.session import SegmentRecord
-from tests.support.imports import imported_modules
 from tests.support.synthetic_log import (
     SessionTime,
     learning_record,
@@ -248,13 +247,3 @@ def test_inspect_names_the_segments_as_the_file_was_named(
         "Session:     3 segments (s.mcap, s-2.mcap, s-3.mcap); 4 of 3 comparisons answered; "
         "complete"
     ]
-
-
-def test_inspect_of_a_resumed_segment_reads_its_chain_without_numpy(tmp_path: Path) -> None:
-    """A real ``prefex inspect`` of the middle segment: the chain's other segments are read as
-    records, so the process imports no numpy (nor rich, nor the mcap package)."""
-    paths = _three(tmp_path)
-    modules = imported_modules("inspect", str(paths[1]))
-    assert {"prefex_cli.log.chain", "prefex_cli.log.reader"} <= modules
-    for heavy in ("numpy", "rich", "mcap", "prefex_cli.log.blocks", "prefex_cli.log.join"):
-        assert heavy not in modules, heavy

@@ -14,7 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 from prefex_cli.analysis.timeline import on_session_clock
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.log.reader import read_session
 from prefex_cli.lsl.layout import TELEMETRY_CHANNELS, parse_marker, telemetry_rows
 from prefex_cli.records.events import LslClock, UnknownEvent, event_message

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.errors import ProtocolError
 from prefex_cli.log.reader import read_session
 from prefex_cli.records.events import Phase, PhaseEnd, PhaseStart

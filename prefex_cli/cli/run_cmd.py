@@ -9,7 +9,7 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from ..clock import Clock
-from ..errors import SessionAborted
+from ..errors import SessionAborted, UsageError
 from ..session.script import Step, StepHooks, load_script, run_script
 from .common import as_command, console
 from .session_cmd import frontend
@@ -29,7 +29,8 @@ def run_study(
         None,
         "--out-dir",
         "-o",
-        help="Where the session files go. [default: the script's out_dir]",
+        help="Where the day's files go, its report too (a relative analyze out goes under "
+        "it). [default: the script's out_dir]",
     ),
     continue_: bool = typer.Option(
         False,
@@ -51,6 +52,13 @@ def run_study(
             + ([f"--out-dir {shlex.quote(str(out_dir))}"] if out_dir is not None else [])
             + ["--continue"]
         )
+        existing = study.existing_files()
+        if existing and not continue_:
+            raise UsageError(
+                f"{existing[0]} already exists: this day was run before. To carry on where it "
+                f"stopped (finished steps skipped): {again}; to run it again from the start, "
+                "give another --out-dir or move its files away"
+            )
 
         def label(index: int, step: Step) -> str:
             return f"[{index + 1}/{total}] {step.kind.value}"

@@ -7,6 +7,13 @@ session step), ``session``, ``rest`` (``{duration_s: N}``), ``validate`` and ``a
 Streaming Layer (``lsl_wait_s``: how long each waits for a recorder). Files go to ``out_dir``
 as ``<subject>-session.mcap`` and ``<subject>-validation.mcap``. See
 protocols/ramella2024-day.yaml.
+
+Both folders are relative to the working directory. An ``out_dir`` given on the command line
+(``prefex run --out-dir X``) takes everything the day writes: the files into X, and a
+relative analyze ``out`` under X too (``X/report/S1``).
+
+Continued (``--continue``), the day skips what it already did: a finished session or
+validation, and a rest that a later step's file shows the day went past.
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ from ..protocol import ProtocolSpec, load_protocol
 from ..yaml_section import Section, load_yaml_mapping
 from .frontend import OperatorInput, SessionObserver
 from .jobs import run_session, run_validation
-from .resume import prepare_resume
+from .resume import ResumePlan, prepare_resume
 from .settings import (
     ExoSettings,
     ParticipantKind,
@@ -60,12 +67,38 @@ class StudyScript:
     out_dir: Path
     base: SessionSettings  # subject, device, participant, clock; out is set per step
     steps: tuple[Step, ...]
+    #: the folder of ``--out-dir`` (None: the script's out_dir): relative analyze outs go there
+    moved_to: Path | None = None
 
     def session_path(self) -> Path:
         return self.out_dir / f"{self.base.subject}-session.mcap"
 
     def validation_path(self) -> Path:
         return self.out_dir / f"{self.base.subject}-validation.mcap"
+
+    def report_dir(self, step: Step) -> Path:
+        """Where an analyze step writes: its ``out`` (default ``report``); a relative one
+        under ``--out-dir`` when the day was moved there."""
+        out = step.out or Path("report")
+        if self.moved_to is None or out.is_absolute():
+            return out
+        return self.moved_to / out
+
+    def existing_files(self) -> list[Path]:
+        """The day's files already on disk (a day run before)."""
+        kinds = {step.kind for step in self.steps}
+        paths = [self.session_path()] if StepKind.SESSION in kinds else []
+        paths += [self.validation_path()] if StepKind.VALIDATE in kinds else []
+        return [path for path in paths if path.exists()]
+
+    def went_past(self, index: int) -> bool:
+        """A later step's file exists: the day already went past step ``index``."""
+        for step in self.steps[index + 1 :]:
+            if step.kind is StepKind.SESSION and self.session_path().exists():
+                return True
+            if step.kind is StepKind.VALIDATE and self.validation_path().exists():
+                return True
+        return False
 
 
 Frontend = Callable[
@@ -125,7 +158,7 @@ def load_script(path: Path, out_dir: Path | None = None) -> StudyScript:
         lsl=lsl,
         lsl_wait_s=lsl_wait_s,
     )
-    return StudyScript(source, protocol, directory, base, steps)
+    return StudyScript(source, protocol, directory, base, steps, out_dir)
 
 
 def _steps(top: Section) -> tuple[Step, ...]:
@@ -198,22 +231,33 @@ def run_script(
     clock: Clock = VirtualClock() if script.base.fast else RealClock()
     for index, step in enumerate(script.steps):
         if step.kind is StepKind.FAMILIARIZE:
-            familiarize = True
-            hooks.started(index, step, "walked at the start of the session, the next step")
+            started = continuing and script.session_path().exists()
+            familiarize = not started
+            walk = f"{script.protocol.familiarization.duration_s:g} s on the fixed profile"
+            note = (
+                "skipped: the session it opens has already started"
+                if started
+                else f"{walk} at the start of step {index + 2}, the session (S skips it)"
+            )
+            hooks.started(index, step, note)
             continue
         if step.kind is StepKind.SESSION:
-            hooks.started(index, step, f"into {script.session_path()}")
-            result = _session_step(script, frontend, familiarize, continuing, written)
+            target = _session_target(script, familiarize, continuing)
+            hooks.started(index, step, target.note)
+            result = _session_step(target, frontend, written)
             familiarize = False
         elif step.kind is StepKind.REST:
-            hooks.started(index, step, f"{step.duration_s:g} s, assistance off")
-            hooks.rest(step.duration_s, clock)
-            result = "rested"
+            if continuing and script.went_past(index):
+                hooks.started(index, step, f"{step.duration_s:g} s: already done")
+                result = "skipped (the day went on past it)"
+            else:
+                hooks.started(index, step, f"{step.duration_s:g} s, assistance off")
+                hooks.rest(step.duration_s, clock)
+                result = "rested"
         elif step.kind is StepKind.VALIDATE:
-            hooks.started(index, step, f"into {script.validation_path()}")
-            result = _validation_step(script, index, frontend, continuing, written)
+            result = _validation_step(script, index, step, hooks, frontend, continuing, written)
         else:
-            out = step.out or Path("report")
+            out = script.report_dir(step)
             hooks.started(index, step, f"into {out}")
             result = (
                 "skipped (no analysis here)"
@@ -224,26 +268,37 @@ def run_script(
     return written
 
 
-def _session_step(
-    script: StudyScript,
-    frontend: Frontend,
-    familiarize: bool,
-    continuing: bool,
-    written: list[Path],
-) -> str:
+@dataclass(frozen=True)
+class _SessionTarget:
+    """What a session step will do: the file it writes (or the finished chain it skips)."""
+
+    note: str
+    settings: SessionSettings
+    plan: ResumePlan | None = None
+    done: tuple[str, ...] = ()
+
+
+def _session_target(script: StudyScript, familiarize: bool, continuing: bool) -> _SessionTarget:
     first = script.session_path()
     settings = replace(script.base, out=first, familiarize=familiarize)
-    plan = None
-    if continuing and first.exists():
-        chain = read_chain(first)
-        if chain.complete:
-            written += [Path(p) for p in chain.paths]
-            return f"already done ({', '.join(chain.paths)})"
-        out = _next_free(first)
-        plan = prepare_resume(first, out, SessionOptions(), overwrite=False)
-        settings = replace(plan.settings, lsl=script.base.lsl, lsl_wait_s=script.base.lsl_wait_s)
+    if not (continuing and first.exists()):
+        return _SessionTarget(f"into {first}", settings)
+    chain = read_chain(first)
+    if chain.complete:
+        return _SessionTarget("already done", settings, done=tuple(chain.paths))
+    out = _next_free(first)
+    plan = prepare_resume(first, out, SessionOptions(), overwrite=False)
+    settings = replace(plan.settings, lsl=script.base.lsl, lsl_wait_s=script.base.lsl_wait_s)
+    return _SessionTarget(f"continuing {first} into {out}", settings, plan)
+
+
+def _session_step(target: _SessionTarget, frontend: Frontend, written: list[Path]) -> str:
+    if target.done:
+        written += [Path(p) for p in target.done]
+        return f"already done ({', '.join(target.done)})"
+    settings = target.settings
     with frontend(settings) as (observer, keys):
-        outcome = run_session(settings, observer, keys, resume=plan)
+        outcome = run_session(settings, observer, keys, resume=target.plan)
     chain = read_chain(settings.out)
     written += [Path(p) for p in chain.paths]
     return (
@@ -253,7 +308,13 @@ def _session_step(
 
 
 def _validation_step(
-    script: StudyScript, index: int, frontend: Frontend, continuing: bool, written: list[Path]
+    script: StudyScript,
+    index: int,
+    step: Step,
+    hooks: StepHooks,
+    frontend: Frontend,
+    continuing: bool,
+    written: list[Path],
 ) -> str:
     if not script.session_path().exists():
         raise ProtocolError(
@@ -266,9 +327,13 @@ def _validation_step(
     if continuing and out.exists():
         done = read_session(out, telemetry=False).session_end()
         if done is not None and done.completed:
+            hooks.started(index, step, "already done")
             written.append(out)
             return f"already done ({out})"
-        out = _next_free(out)
+        stopped, out = out, _next_free(out)
+        hooks.started(index, step, f"{stopped} did not finish: walked again into {out}")
+    else:
+        hooks.started(index, step, f"into {out}")
     settings = replace(script.base, out=out)
     chain = read_chain(script.session_path())
     with frontend(settings) as (observer, keys):

@@ -129,7 +129,7 @@ def test_cli_writes_the_json_and_prints_the_table(tmp_path: Path, demo_protocol_
     [
         (
             ["--model-beta", "2", "--infer-beta"],
-            "Error: --model-beta and --infer-beta exclude each other; give one",
+            "Error: --model-beta, --infer-beta and --known-beta exclude each other; give one",
         ),
         (
             ["--acquisition", "entropy"],
@@ -226,3 +226,27 @@ def test_an_observer_sees_the_learner_after_every_answer_and_changes_nothing() -
     assert [answers for answers, _ in seen] == [1, 2, 3, 4]
     np.testing.assert_array_equal(observed.p_best_preferred, plain.p_best_preferred)
     np.testing.assert_array_equal(observed.regret, plain.regret)
+
+
+@pytest.mark.parametrize(
+    "extra, model_beta, said",
+    [
+        ([], "infer", "The learner infers beta, as the protocol's learning.beta says"),
+        (["--known-beta"], 5.0, None),
+        (["--model-beta", "2"], 2.0, None),
+    ],
+)
+def test_simulate_learns_beta_as_the_protocol_says_unless_told(
+    tmp_path: Path, demo_protocol_path: Path, extra: list[str], model_beta: object, said: str | None
+) -> None:
+    """By default the learner does what a session on the protocol does (the demo and the
+    paper's protocols infer beta), and says so; --known-beta gives it the true --beta."""
+    out = tmp_path / "sim.json"
+    words = ["simulate", "-p", str(demo_protocol_path), "-n", "1", "--comparisons", "1"]
+    result = runner.invoke(app, [*words, "--json", str(out), *extra])
+    assert result.exit_code == 0, result.output
+    assert json.loads(out.read_text())["config"]["model_beta"] == model_beta
+    if said is None:
+        assert "The learner infers beta" not in result.stderr
+    else:
+        assert said in " ".join(result.stderr.split())

@@ -46,7 +46,11 @@ def analyze(
         "for several subjects).",
     ),
     workers: int | None = typer.Option(
-        None, "--workers", min=1, help="Processes to use (default: the CPU count, up to 4)."
+        None,
+        "--workers",
+        min=1,
+        metavar="<int>",
+        help="Processes to use.  [default: the CPU count, up to 4]",
     ),
     xdf: list[str] | None = typer.Option(
         None,

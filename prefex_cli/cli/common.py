@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -75,8 +76,73 @@ def usage_error_code(exc: BaseException) -> int:
     message = getattr(exc, "format_message", None)
     if not callable(message) or _state["debug"]:
         raise exc
-    error_line(f"Error: {message()}")
+    error_line(f"Error: {usage_message(exc, str(message()))}")
     return int(getattr(exc, "exit_code", 2))
+
+
+def usage_message(exc: BaseException, text: str) -> str:
+    """A usage error of the command line in prefex's words, ``<option>: <expected>``, as every
+    other error: typer's text ("Invalid value for '--participants' / '-n': 0 is not in the
+    range x>=1.") says the same in its own style, which differs between typer versions."""
+    param = getattr(exc, "param", None)
+    opts = [o for o in getattr(param, "opts", []) if o.startswith("--")] or getattr(
+        param, "opts", []
+    )
+    if getattr(param, "param_type_name", "") == "argument":
+        name = getattr(param, "metavar", None) or str(getattr(param, "name", "")).upper()
+    else:
+        name = opts[0] if opts else None
+    kind = type(exc).__name__
+    command = _NO_COMMAND.match(text)
+    if command:
+        close = f"; did you mean {command.group(2)}?" if command.group(2) else ""
+        return f"{command.group(1)}: no such command{close} (prefex --help lists them)"
+    extra = _EXTRA.match(text)
+    if extra:
+        return f"{extra.group(1)}: unexpected argument (the command's --help lists what it takes)"
+    if kind == "MissingParameter" and name:
+        what = "option" if getattr(param, "param_type_name", "") == "option" else "argument"
+        return f"{name}: expected a value (a required {what})"
+    if kind == "NoSuchOption":
+        option = getattr(exc, "option_name", "")
+        possible = sorted(getattr(exc, "possibilities", None) or [])
+        hint = f"; did you mean {' or '.join(possible)}?" if possible else "; --help lists them"
+        return f"{option}: no such option{hint}"
+    if kind == "BadParameter" and name:
+        expected = _expected(getattr(param, "type", None))
+        got = _GOT.search(text)
+        shown = f", got {got.group(1)}" if got else ""
+        if expected:
+            return f"{name}: expected {expected}{shown}"
+        detail = text.split(": ", 1)[-1].rstrip(".")
+        return f"{name}: {detail}"
+    return text
+
+
+_NO_COMMAND = re.compile(r"No such command '([^']*)'\.(?: Did you mean '([^']*)'\?)?")
+_EXTRA = re.compile(r"Got unexpected extra argument(?:s|\(s\))? \((.*)\)")
+_GOT = re.compile(r"^.*?: ('[^']*'|-?[\d.e+-]+) is not")
+
+
+def _expected(kind: object) -> str | None:
+    """What a parameter of click type ``kind`` takes, in words (None: nothing to say)."""
+    type_name = type(kind).__name__
+    if type_name in ("IntRange", "FloatRange"):
+        noun = "a whole number" if type_name == "IntRange" else "a number"
+        low, high = getattr(kind, "min", None), getattr(kind, "max", None)
+        low_open, high_open = getattr(kind, "min_open", False), getattr(kind, "max_open", False)
+        if low is not None and high is not None:
+            return f"{noun} from {low:g} to {high:g}"
+        if low is not None:
+            return f"{noun} {'above' if low_open else 'of at least'} {low:g}"
+        if high is not None:
+            return f"{noun} {'below' if high_open else 'of at most'} {high:g}"
+        return noun
+    if type_name.endswith("Choice"):
+        return "one of " + ", ".join(str(c) for c in getattr(kind, "choices", ()))
+    return {"int": "a whole number", "float": "a number", "bool": "true or false"}.get(
+        str(getattr(kind, "name", ""))
+    )
 
 
 @contextmanager

@@ -23,11 +23,15 @@ def demo(
         "-o",
         help="Folder for the session files (sessions/) and the report (report/).",
     ),
-    subjects: int = typer.Option(6, "--subjects", "-n", min=1, max=40, help="Simulated subjects."),
-    protocol: Path | None = typer.Option(
-        None, "--protocol", "-p", help="Protocol file (default: the paper's)."
+    subjects: int = typer.Option(
+        6, "--subjects", "-n", min=1, max=40, metavar="<int>", help="Simulated subjects (1-40)."
     ),
-    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Subjects simulated in parallel."),
+    protocol: Path | None = typer.Option(
+        None, "--protocol", "-p", help="Protocol file.  [default: the paper's]"
+    ),
+    jobs: int = typer.Option(
+        2, "--jobs", "-j", min=1, metavar="<int>", help="Subjects simulated in parallel."
+    ),
     seed: int = typer.Option(0, "--seed", help="Base seed of the subjects."),
     report: bool = typer.Option(
         True,

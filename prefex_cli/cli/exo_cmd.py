@@ -28,19 +28,28 @@ def serve(
         "default; 0.0.0.0 exposes the device to the network).",
     ),
     port: int = typer.Option(
-        0, "--port", min=0, max=65535, help="TCP port; 0 picks a free one (printed)."
+        0,
+        "--port",
+        min=0,
+        max=65535,
+        metavar="<int>",
+        help="TCP port; 0 picks a free one (printed).",
     ),
     key_file: Path = typer.Option(
         ..., "--key-file", help="The pre-shared key (made by `prefex exo keygen`), mode 0600."
     ),
     walker_seed: int = typer.Option(
-        0, "--walker-seed", min=0, help="Seed of the simulated person walking in the device."
+        0,
+        "--walker-seed",
+        min=0,
+        metavar="<int>",
+        help="Seed of the simulated person walking in the device.",
     ),
     protocol: Path | None = typer.Option(
         None,
         "--protocol",
         "-p",
-        help="Protocol whose safety, rate and lobe shape the device runs (default: the paper's).",
+        help="Protocol whose safety, rate and lobe shape the device runs.  [default: the paper's]",
     ),
 ) -> None:
     """Serve the simulated exoskeleton over the wire protocol, in real time, until Ctrl-C.

@@ -30,7 +30,7 @@ def run_study(
         "--out-dir",
         "-o",
         help="Where the day's files go, its report too (a relative analyze out goes under "
-        "it). [default: the script's out_dir]",
+        "it).  [default: the script's out_dir]",
     ),
     continue_: bool = typer.Option(
         False,

@@ -24,7 +24,7 @@ from .live import FastProgress, LiveDisplay, preferred_because
 
 EXO_HELP = (
     "sim (the built-in simulator) or tcp://HOST:PORT (a device running the prefex wire "
-    "protocol). [default: sim]"
+    "protocol).  [default: sim]"
 )
 LSL_HELP = (
     "Publish every event and the telemetry on Lab Streaming Layer (prefex-markers, "
@@ -33,27 +33,32 @@ LSL_HELP = (
 LSL_WAIT_HELP = "Seconds to wait for a recorder to connect before the session starts (0: none)."
 PARTICIPANT_HELP = (
     "interactive (the experimenter types the answers) or a simulated one: sim:linear, "
-    "sim:power, sim:ideal. [default: interactive]"
+    "sim:power, sim:ideal.  [default: interactive]"
 )
 KEYS_HELP = (
     "Keys during a session: A / B the participant preferred the first / second profile, = about "
     "equal, R repeat this comparison, P pause (assistance off, clock stopped), Q stop safely "
     "(the file is closed; --resume continues), S skip the familiarization walk."
 )
+VALIDATE_KEYS_HELP = (
+    "Keys during a validation: A / B the participant preferred the first / second profile, = "
+    "about equal, R repeat this comparison, P pause (assistance off, clock stopped), Q stop "
+    "safely (the file is closed; validate again with a new --out)."
+)
 
 
 def register(app: typer.Typer) -> None:
     app.command("session", epilog=KEYS_HELP)(session)
-    app.command("validate", epilog=KEYS_HELP)(validate)
+    app.command("validate", epilog=VALIDATE_KEYS_HELP)(validate)
 
 
 def session(
     out: Path = typer.Option(..., "--out", "-o", help="The session file to write (.mcap)."),
     protocol: Path | None = typer.Option(
-        None, "--protocol", "-p", help="Protocol file. [default: the paper's]"
+        None, "--protocol", "-p", help="Protocol file.  [default: the paper's]"
     ),
     subject: str | None = typer.Option(
-        None, "--subject", help="Subject id, stored in the file. [default: S1]"
+        None, "--subject", help="Subject id, stored in the file.  [default: S1]"
     ),
     exo: str | None = typer.Option(None, "--exo", help=EXO_HELP),
     key_file: Path | None = typer.Option(
@@ -61,32 +66,32 @@ def session(
     ),
     participant: str | None = typer.Option(None, "--participant", help=PARTICIPANT_HELP),
     sim_seed: int | None = typer.Option(
-        None, "--sim-seed", help="Seed of the simulated participant and walker. [default: 0]"
+        None, "--sim-seed", help="Seed of the simulated participant and walker.  [default: 0]"
     ),
     sim_beta: float | None = typer.Option(
-        None, "--sim-beta", help="Rationality of the simulated participant. [default: 5]"
+        None, "--sim-beta", help="Rationality of the simulated participant.  [default: 5]"
     ),
     sim_weights: str | None = typer.Option(
         None,
         "--sim-weights",
-        help="Hidden weights w1,...,w6 over the features scaled to [0, 1] "
-        "[default: random from --sim-seed].",
+        help="Hidden weights w1,...,w6 over the features scaled to [0, 1].  "
+        "[default: random from --sim-seed]",
     ),
     seed: int | None = typer.Option(
         None,
         "--seed",
-        help="Seed of the batch and the learner [default: random, recorded in the file].",
+        help="Seed of the batch and the learner.  [default: random, recorded in the file]",
     ),
     fast: bool | None = typer.Option(
         None,
         "--fast/--real-time",
         help="Run on the virtual clock, as fast as the machine goes (simulator and simulated "
-        "participant only). [default: real time]",
+        "participant only).  [default: real time]",
     ),
     familiarize: bool | None = typer.Option(
         None,
         "--familiarize/--no-familiarize",
-        help="Start with the familiarization walk (S skips it). [default: no]",
+        help="Start with the familiarization walk (S skips it).  [default: no]",
     ),
     resume: Path | None = typer.Option(
         None,
@@ -134,40 +139,40 @@ def validate(
     ),
     out: Path = typer.Option(..., "--out", "-o", help="The validation file to write (.mcap)."),
     protocol: Path | None = typer.Option(
-        None, "--protocol", "-p", help="Protocol file. [default: the one the session recorded]"
+        None, "--protocol", "-p", help="Protocol file.  [default: the one the session recorded]"
     ),
     subject: str | None = typer.Option(
-        None, "--subject", help="Subject id. [default: the session's]"
+        None, "--subject", help="Subject id.  [default: the session's]"
     ),
     exo: str | None = typer.Option(
-        None, "--exo", help="sim or tcp://HOST:PORT. [default: the session's device]"
+        None, "--exo", help="sim or tcp://HOST:PORT.  [default: the session's device]"
     ),
     key_file: Path | None = typer.Option(
-        None, "--key-file", help="Pre-shared key of the device. [default: the session's]"
+        None, "--key-file", help="Pre-shared key of the device.  [default: the session's]"
     ),
     participant: str | None = typer.Option(
         None,
         "--participant",
-        help="interactive or sim:linear, sim:power, sim:ideal. [default: the session's]",
+        help="interactive or sim:linear, sim:power, sim:ideal.  [default: the session's]",
     ),
     sim_seed: int | None = typer.Option(
-        None, "--sim-seed", help="Seed of the simulated participant. [default: the session's]"
+        None, "--sim-seed", help="Seed of the simulated participant.  [default: the session's]"
     ),
     sim_beta: float | None = typer.Option(
         None,
         "--sim-beta",
-        help="Rationality of the simulated participant. [default: the session's]",
+        help="Rationality of the simulated participant.  [default: the session's]",
     ),
     sim_weights: str | None = typer.Option(
         None, "--sim-weights", help="Hidden weights w1,...,w6 (scaled features)."
     ),
     seed: int | None = typer.Option(
-        None, "--seed", help="Seed of the validation draws [default: random, recorded]."
+        None, "--seed", help="Seed of the validation draws.  [default: random, recorded]"
     ),
     fast: bool | None = typer.Option(
         None,
         "--fast/--real-time",
-        help="Virtual clock (simulator and simulated participant only). [default: the session's]",
+        help="Virtual clock (simulator and simulated participant only).  [default: the session's]",
     ),
     allow_incomplete: bool = typer.Option(
         False,

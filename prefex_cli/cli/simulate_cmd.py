@@ -34,25 +34,36 @@ def simulate_command(
         None,
         "--protocol",
         "-p",
-        help="Protocol file (default: the paper's, protocols/ramella2024.yaml).",
+        help="Protocol file.  [default: the paper's, protocols/ramella2024.yaml]",
     ),
     participants: int = typer.Option(
-        200, "--participants", "-n", min=1, help="Simulated participants."
+        200, "--participants", "-n", min=1, metavar="<int>", help="Simulated participants."
     ),
     seed: int = typer.Option(
         0,
         "--seed",
         min=0,
+        metavar="<int>",
         help="Seed of the whole study: batches, hidden weights, answers and learners.",
     ),
     beta: float = typer.Option(5.0, "--beta", help="The participants' true rationality."),
     model_beta: float | None = typer.Option(
-        None, "--model-beta", help="The learner's fixed beta (default: the true --beta)."
+        None,
+        "--model-beta",
+        help="The learner's beta, fixed at this value.  [default: what the protocol's "
+        "learning.beta says, as a session does: infer in the paper's protocol]",
     ),
     infer_beta: bool = typer.Option(
         False,
         "--infer-beta",
-        help="The learner infers beta (log-uniform prior over the protocol's beta_prior).",
+        help="The learner infers beta (log-uniform prior over the protocol's beta_prior), "
+        "whatever the protocol says.",
+    ),
+    known_beta: bool = typer.Option(
+        False,
+        "--known-beta",
+        help="The learner is told the participants' true --beta (no session knows it; the "
+        "best a learner can do).",
     ),
     acquisition: str | None = typer.Option(
         None,
@@ -61,17 +72,18 @@ def simulate_command(
         help="How pairs are "
         "chosen: an acquisition, auto, or a schedule such "
         "as 'expected_alignment:6, "
-        "best_profile_information' (default: the "
-        "protocol's; in aprel mode mutual_information).",
+        "best_profile_information'.  [default: the "
+        "protocol's; in aprel mode mutual_information]",
     ),
     comparisons: int | None = typer.Option(
         None,
         "--comparisons",
         min=1,
-        help="Comparisons per participant (default: the protocol's).",
+        metavar="<int>",
+        help="Comparisons per participant.  [default: the protocol's]",
     ),
     mode: str | None = typer.Option(
-        None, "--mode", help="prefex or aprel (APReL's exact settings); default: the protocol's."
+        None, "--mode", help="prefex or aprel (APReL's exact settings).  [default: the protocol's]"
     ),
     weights: str | None = typer.Option(
         None,
@@ -93,14 +105,14 @@ def simulate_command(
     model: str | None = typer.Option(
         None,
         "--model",
-        help="The learner's reward model: " + ", ".join(LEARNING_MODELS) + " (default: the "
-        "protocol's).",
+        help="The learner's reward model: " + ", ".join(LEARNING_MODELS) + ".  [default: the "
+        "protocol's]",
     ),
     stop: str | None = typer.Option(
         None,
         "--stop",
         help="Stopping rule: none, auto, or key=value pairs such as "
-        "'expected_regret=0.05,min_comparisons=6,max_comparisons=20' (default: the protocol's).",
+        "'expected_regret=0.05,min_comparisons=6,max_comparisons=20'.  [default: the protocol's]",
     ),
     equal_delta: float = typer.Option(
         0.0, "--equal-delta", help="The participants' weak-comparison delta (0: never equal)."
@@ -113,7 +125,9 @@ def simulate_command(
     position_bias: float = typer.Option(
         0.0, "--position-bias", help="Utility the participants add to the second profile."
     ),
-    jobs: int = typer.Option(1, "--jobs", "-j", min=0, help="Worker processes (0: one per core)."),
+    jobs: int = typer.Option(
+        1, "--jobs", "-j", min=0, metavar="<int>", help="Worker processes (0: one per core)."
+    ),
     json_out: Path | None = typer.Option(None, "--json", help="Write the metrics here as JSON."),
 ) -> None:
     """Simulate many learners and participants: alignment, top-1, regret, timing.
@@ -124,15 +138,25 @@ def simulate_command(
     """
 
     with as_command():
-        if infer_beta and model_beta is not None:
-            raise UsageError("--model-beta and --infer-beta exclude each other; give one")
+        if sum((model_beta is not None, infer_beta, known_beta)) > 1:
+            raise UsageError(
+                "--model-beta, --infer-beta and --known-beta exclude each other; give one"
+            )
         spec = protocol_option(protocol)
+        if model_beta is not None:
+            learner_beta: float | None = model_beta
+        elif known_beta:
+            learner_beta = beta
+        elif infer_beta:
+            learner_beta = None
+        else:  # what a session on this protocol does
+            learner_beta = spec.learning.beta
         config = SimulationConfig(
             protocol=spec,
             participants=participants,
             seed=seed,
             beta=beta,
-            model_beta=None if infer_beta else (beta if model_beta is None else model_beta),
+            model_beta=learner_beta,
             acquisition=acquisition,
             comparisons=comparisons,
             mode=spec.learning.mode if mode is None else mode,
@@ -148,6 +172,13 @@ def simulate_command(
             model=model,
             stop=None if stop is None else parse_stop(stop),
         )
+        if model_beta is None and not (infer_beta or known_beta):
+            how = "infers beta" if learner_beta is None else f"fixes beta at {learner_beta:g}"
+            err_console.print(
+                f"The learner {how}, as the protocol's learning.beta says and a session does "
+                "(--known-beta: the learner is told the true --beta).",
+                markup=False,
+            )
         report = _run_with_progress(config)
         console.print(_table(report))
         if json_out is not None:

@@ -39,14 +39,15 @@ def sweep_command(
         None,
         "--scheduler",
         metavar="tcp://HOST:PORT",
-        help="A Dask scheduler the lab already runs (its workers need this prefex installed); "
-        "default: a local cluster on this machine.",
+        help="A Dask scheduler the lab already runs (its workers need this prefex installed);  "
+        "[default: a local cluster on this machine]",
     ),
     workers: int = typer.Option(
         0,
         "--jobs",
         "-j",
         min=0,
+        metavar="<int>",
         help="Worker processes of the local cluster (0: one per core).",
     ),
     serial: bool = typer.Option(
@@ -57,6 +58,7 @@ def sweep_command(
         "--participants",
         "-n",
         min=1,
+        metavar="<int>",
         help="Simulated participants per cell instead of the file's: a first look with few, "
         "then the full count in the same folder computes only the new ones.",
     ),
@@ -64,6 +66,7 @@ def sweep_command(
         10.0,
         "--connect-timeout",
         min=0.1,
+        metavar="<float>",
         help="Seconds to wait for the scheduler and its first worker.",
     ),
 ) -> None:

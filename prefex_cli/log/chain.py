@@ -269,7 +269,9 @@ class SessionChain:
         for segment in self.segments:
             index = segment.metadata.segment.index
             if index in seen:
-                raise SessionFileError(segment.path, f"segment {index} again (also {seen[index]})")
+                raise SessionFileError(
+                    segment.path, f"segment {index + 1} again (also {seen[index]})"
+                )
             seen[index] = segment.path
             if (segment.subject, segment.kind) != (first.subject, first.kind):
                 raise SessionFileError(

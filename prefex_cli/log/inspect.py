@@ -32,6 +32,7 @@ from ..records.session import (
 )
 from .chain import SessionChain, read_chain
 from .channels import SALVAGE_RECORD
+from .naming import named_as_given, resume_command
 from .reader import SUMMARY_TOPICS, records_from_scan
 from .scan import scan_file
 
@@ -144,7 +145,7 @@ def inspection_lines(inspection: Inspection) -> list[str]:
     lines = [
         f"File:        {i.path} ({i.size_bytes / 1e6:.1f} MB)",
         f"Format:      prefex {meta.kind} file, format {meta.format_version}, written by "
-        f"{meta.software}" + (f", segment {segment}" if segment else ""),
+        f"{meta.software}" + (f", segment {segment + 1}" if segment else ""),
         f"Subject:     {meta.subject}",
         f"Created:     {meta.created_utc}",
         f"Duration:    {i.duration_s:.1f} s of log time",
@@ -164,6 +165,7 @@ def inspection_lines(inspection: Inspection) -> list[str]:
                 "recorded it (a resume walks it again)"
             )
         lines += _session_lines(i)
+        lines += _resume_lines(i)
     lines.append(f"Preferred:   {_preferred(i)}")
     lines += [f"Link:        {line}" for line in i.link_events]
     lines.append("Channels:")
@@ -201,10 +203,17 @@ def _session_lines(i: Inspection) -> list[str]:
 def _as_named(path: str, inspected: str) -> str:
     """A segment beside the inspected file named as that file was (``s1-2.mcap`` for
     ``prefex inspect s1.mcap``, however the chain found it); any other as found."""
-    found, given = Path(path), Path(inspected)
-    if found.resolve().parent == given.resolve().parent:
-        return str(given.parent / found.name)
-    return path
+    return named_as_given(path, inspected)
+
+
+def _resume_lines(i: Inspection) -> list[str]:
+    """How to continue a session that did not finish: the exact command (from the chain's
+    last segment, named as the inspected file was)."""
+    chain = i.chain
+    if chain is None or chain.complete or i.chain_problem is not None:
+        return []
+    last = Path(named_as_given(chain.paths[-1], i.path)) if chain.paths else Path(i.path)
+    return [f"Resume:      {resume_command(last)}"]
 
 
 def _answer(answer: FinalAnswer) -> str:

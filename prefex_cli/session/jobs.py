@@ -11,7 +11,6 @@ import contextlib
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 
@@ -20,6 +19,7 @@ from ..errors import PrefexError, SessionAborted, SessionFileError, SessionWrite
 from ..exo.device import Exoskeleton
 from ..learning.learner import Learner
 from ..log.chain import SessionChain
+from ..log.naming import resume_command
 from ..log.writer import SessionWriter
 from ..lsl.outlets import LslStreams
 from ..profiles import TorqueProfile
@@ -332,20 +332,6 @@ def _end(driver: PhaseDriver, outcome: SessionOutcome) -> None:
         misfit=outcome.misfit,
     )
     driver.event(end)
-
-
-def resume_command(out: Path) -> str:
-    """The exact command that continues the session in ``out``, with a new file name that
-    does not exist yet (s2.mcap -> s2-2.mcap, s2-2.mcap -> s2-3.mcap)."""
-    stem, number = out.stem, 2
-    base, _, tail = stem.rpartition("-")
-    if base and tail.isdigit():
-        stem, number = base, int(tail) + 1
-    candidate = out.with_name(f"{stem}-{number}{out.suffix}")
-    while candidate.exists():
-        number += 1
-        candidate = out.with_name(f"{stem}-{number}{out.suffix}")
-    return f"prefex session --resume {out} --out {candidate}"
 
 
 def _stopped(settings: SessionSettings, run: _Run, reason: str, writer: SessionWriter) -> str:

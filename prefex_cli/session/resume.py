@@ -20,6 +20,7 @@ from pathlib import Path
 from ..errors import SessionFileError, UsageError
 from ..failpoints import failpoint
 from ..log.chain import SEGMENT_GAP_NS, SessionChain, find_segments, read_chain
+from ..log.naming import named_as_given
 from ..log.reader import read_session
 from ..log.salvage import SalvageReport, salvage
 from ..protocol import ProtocolSpec, recorded_protocol
@@ -73,7 +74,7 @@ def prepare_resume(
             else f"{answered} of {chain.planned} comparisons answered"
         )
         raise SessionFileError(
-            str(path), f"is complete ({done}{_segments_note(chain)}); nothing to resume"
+            str(path), f"is complete ({done}{_segments_note(chain, path)}); nothing to resume"
         )
     _refuse_a_segment_as_output(out, chain)
     settings = inherited_settings(chain, options, out, overwrite)
@@ -109,10 +110,12 @@ def salvage_in_place(path: Path) -> SalvageReport | None:
     return replace(report, out_path=str(path))  # the salvage now lives at FILE
 
 
-def _segments_note(chain: SessionChain) -> str:
+def _segments_note(chain: SessionChain, given: Path) -> str:
+    """The segments, named as the user named the file (relative stays relative)."""
     if len(chain.segments) == 1:
         return ""
-    return f" in {len(chain.segments)} segments: {', '.join(chain.paths)}"
+    names = ", ".join(named_as_given(p, given) for p in chain.paths)
+    return f" in {len(chain.segments)} segments: {names}"
 
 
 def _refuse_a_segment_as_output(out: Path, chain: SessionChain) -> None:

@@ -90,4 +90,7 @@ def test_the_process_runs_the_command_it_loaded() -> None:
     assert "FILE" in shown.stdout
     assert prefex("--version").stdout.startswith("prefex ")
     typo = prefex("analize")
-    assert typo.returncode == 2 and "Did you mean 'analyze'?" in typo.stderr
+    assert typo.returncode == 2
+    assert typo.stderr == (
+        "Error: analize: no such command; did you mean analyze? (prefex --help lists them)\n"
+    )

@@ -245,7 +245,7 @@ def test_demo_never_mixes_a_new_day_with_an_older_one(tmp_path: Path) -> None:
 def test_a_missing_option_is_one_error_line() -> None:
     done = subprocess.run([*PREFEX, "session"], capture_output=True, text=True)
     assert done.returncode == 2
-    assert done.stderr == "Error: Missing option '--out' / '-o'.\n"
+    assert done.stderr == "Error: --out: expected a value (a required option)\n"
 
 
 @pytest.mark.parametrize(

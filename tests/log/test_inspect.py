@@ -81,8 +81,12 @@ def test_inspect_a_file_cut_by_a_crash(tmp_path: Path, small_session: Written) -
         "truncated: the writer did not finish the file (a crash?); everything up to the "
         "last flush was read"
     )
+    head = _head(path, 12.0, state, 2, 4)
+    resume = f"prefex session --resume {path} --out {tmp_path / 'crashed-2.mcap'}"
     assert result.output.splitlines() == [
-        *_head(path, 12.0, state, 2, 4),
+        *head[:7],
+        f"Resume:      {resume}",  # an unfinished session says how to continue it
+        *head[7:],
         *_channels(19, 2, 120, 300, 26),
         *ANSWERS[:3],
     ]

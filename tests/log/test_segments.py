@@ -145,7 +145,7 @@ def test_segments_of_different_subjects_or_the_same_index_are_refused(tmp_path: 
     )
     with pytest.raises(SessionFileError) as error:
         read_chain([first, again])
-    assert str(error.value) == f"{again}: segment 0 again (also {first})"
+    assert str(error.value) == f"{again}: segment 1 again (also {first})"
 
 
 def test_joined_segments_share_one_time_axis(tmp_path: Path) -> None:
@@ -247,3 +247,47 @@ def test_inspect_names_the_segments_as_the_file_was_named(
         "Session:     3 segments (s.mcap, s-2.mcap, s-3.mcap); 4 of 3 comparisons answered; "
         "complete"
     ]
+
+
+def test_inspect_numbers_segments_from_1_and_says_how_to_resume(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The second file is segment 2 (the file records index 1); an unfinished session's
+    segments each give the exact command that continues it after its last segment."""
+    paths = _three(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    formats = [
+        next(line for line in lines if line.startswith("Format:"))
+        for lines in (
+            inspect_module.inspection_lines(inspect_module.inspect_file(p.name)) for p in paths
+        )
+    ]
+    assert [f.rpartition("prefex 0.1.0")[2] for f in formats] == ["", ", segment 2", ", segment 3"]
+    assert not any(
+        line.startswith("Resume:")
+        for line in inspect_module.inspection_lines(inspect_module.inspect_file(paths[0].name))
+    )  # 4 of 3 answered: complete
+    first = _segment(tmp_path / "u.mcap", 0, range(1, 2))
+    _segment(tmp_path / "u-2.mcap", 1, range(2, 3), resumed_from=first)  # 2 of 3: unfinished
+    for name in ("u.mcap", "u-2.mcap"):
+        lines = inspect_module.inspection_lines(inspect_module.inspect_file(name))
+        assert [line for line in lines if line.startswith("Resume:")] == [
+            "Resume:      prefex session --resume u-2.mcap --out u-3.mcap"
+        ]
+
+
+def test_nothing_to_resume_names_the_segments_as_the_file_was_named(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from prefex_cli.session.resume import prepare_resume
+    from prefex_cli.session.settings import SessionOptions
+
+    first = _segment(tmp_path / "s.mcap", 0, range(1, 3))
+    _segment(tmp_path / "s-2.mcap", 1, range(3, 4), resumed_from=first, ended=True)
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SessionFileError) as error:
+        prepare_resume(Path("s.mcap"), Path("s-3.mcap"), SessionOptions())
+    assert str(error.value) == (
+        "s.mcap: is complete (3 of 3 comparisons answered in 2 segments: s.mcap, s-2.mcap); "
+        "nothing to resume"
+    )

@@ -83,13 +83,16 @@ def test_inspect_a_file_cut_by_a_crash(tmp_path: Path, small_session: Written) -
     )
     head = _head(path, 12.0, state, 2, 4)
     resume = f"prefex session --resume {path} --out {tmp_path / 'crashed-2.mcap'}"
-    assert result.output.splitlines() == [
-        *head[:7],
-        f"Resume:      {resume}",  # an unfinished session says how to continue it
-        *head[7:],
-        *_channels(19, 2, 120, 300, 26),
-        *ANSWERS[:3],
-    ]
+    assert (
+        result.output.splitlines()
+        == [
+            *head[:7],
+            f"Resume:      {resume}",  # an unfinished session says how to continue it
+            *head[7:],
+            *_channels(19, 2, 120, 300, 26),
+            *ANSWERS[:3],
+        ]
+    )
 
 
 def test_inspect_errors_are_one_line(tmp_path: Path) -> None:

@@ -187,6 +187,30 @@ def builtin_protocol(name: str) -> Path:
     return Path(__file__).resolve().parents[1] / "protocols" / f"{name}.yaml"
 
 
+def complete_protocol_file(incomplete: str) -> list[str]:
+    """Shell completion of a protocol file: the folders and the YAML files whose path starts
+    with what is typed, then the protocols shipped with prefex (ramella2024, demo, ...)."""
+    folder, _, stem = incomplete.rpartition("/")
+    base = Path(folder or ".")
+    found: list[str] = []
+    if base.is_dir():
+        for entry in sorted(base.iterdir()):
+            if not entry.name.startswith(stem) or entry.name.startswith("."):
+                continue
+            shown = f"{folder}/{entry.name}" if folder else entry.name
+            if entry.is_dir():
+                found.append(shown + "/")
+            elif entry.suffix in (".yaml", ".yml"):
+                found.append(shown)
+    shipped = sorted(str(p) for p in builtin_protocol("x").parent.glob("*.yaml"))
+    return found + [p for p in shipped if p.startswith(incomplete) and p not in found]
+
+
+def complete_exo(incomplete: str) -> list[str]:
+    """Shell completion of --exo: the simulator, or the start of a device's address."""
+    return [value for value in ("sim", "tcp://") if value.startswith(incomplete)]
+
+
 def parse_floats(text: str, count: int, option: str) -> tuple[float, ...]:
     """``"0.1,0.2,..."`` -> floats, exactly ``count`` of them."""
     try:

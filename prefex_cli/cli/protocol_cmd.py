@@ -18,7 +18,7 @@ import yaml
 from ..errors import ProtocolError
 from ..protocol import ProtocolSpec, load_protocol
 from ..records.features import FEATURE_NAMES, FEATURE_UNITS
-from .common import as_command
+from .common import as_command, complete_protocol_file
 
 #: a fitted box at least this share of the default's width (in log beta) is not worth setting
 WIDE_AS_DEFAULT = 0.8
@@ -37,7 +37,12 @@ def register(app: typer.Typer) -> None:
     "check", short_help="Validate a protocol file against every documented range, and summarize it."
 )
 def check(
-    path: Path = typer.Argument(..., metavar="PROTOCOL", help="The protocol YAML file."),
+    path: Path = typer.Argument(
+        ...,
+        metavar="PROTOCOL",
+        help="The protocol YAML file.",
+        autocompletion=complete_protocol_file,
+    ),
     strict: bool = typer.Option(
         False, "--strict", help="Refuse a file that leaves out a top-level section."
     ),
@@ -103,7 +108,12 @@ def _print_defaults_taken(spec: ProtocolSpec) -> None:
 
 @protocol_app.command("show")
 def show(
-    path: Path = typer.Argument(..., metavar="PROTOCOL", help="The protocol YAML file."),
+    path: Path = typer.Argument(
+        ...,
+        metavar="PROTOCOL",
+        help="The protocol YAML file.",
+        autocompletion=complete_protocol_file,
+    ),
 ) -> None:
     """Print the resolved protocol, every default filled in, as YAML."""
 

@@ -18,7 +18,14 @@ from ..session.jobs import ValidationOutcome, run_session, run_validation
 from ..session.resume import MAY_CHANGE, ResumePlan, inherited_settings, prepare_resume
 from ..session.runner import SessionOutcome
 from ..session.settings import ParticipantKind, SessionOptions, SessionSettings
-from .common import as_command, console, parse_floats, protocol_option
+from .common import (
+    as_command,
+    complete_exo,
+    complete_protocol_file,
+    console,
+    parse_floats,
+    protocol_option,
+)
 from .keys import TerminalKeys
 from .live import FastProgress, LiveDisplay, preferred_because
 
@@ -47,6 +54,11 @@ VALIDATE_KEYS_HELP = (
 )
 
 
+def complete_participant(incomplete: str) -> list[str]:
+    """Shell completion of --participant."""
+    return [kind.value for kind in ParticipantKind if kind.value.startswith(incomplete)]
+
+
 def register(app: typer.Typer) -> None:
     app.command("session", epilog=KEYS_HELP)(session)
     app.command("validate", epilog=VALIDATE_KEYS_HELP)(validate)
@@ -55,16 +67,22 @@ def register(app: typer.Typer) -> None:
 def session(
     out: Path = typer.Option(..., "--out", "-o", help="The session file to write (.mcap)."),
     protocol: Path | None = typer.Option(
-        None, "--protocol", "-p", help="Protocol file.  [default: the paper's]"
+        None,
+        "--protocol",
+        "-p",
+        help="Protocol file.  [default: the paper's]",
+        autocompletion=complete_protocol_file,
     ),
     subject: str | None = typer.Option(
         None, "--subject", help="Subject id, stored in the file.  [default: S1]"
     ),
-    exo: str | None = typer.Option(None, "--exo", help=EXO_HELP),
+    exo: str | None = typer.Option(None, "--exo", help=EXO_HELP, autocompletion=complete_exo),
     key_file: Path | None = typer.Option(
         None, "--key-file", help="Pre-shared key of the device (prefex exo keygen)."
     ),
-    participant: str | None = typer.Option(None, "--participant", help=PARTICIPANT_HELP),
+    participant: str | None = typer.Option(
+        None, "--participant", help=PARTICIPANT_HELP, autocompletion=complete_participant
+    ),
     sim_seed: int | None = typer.Option(
         None, "--sim-seed", help="Seed of the simulated participant and walker.  [default: 0]"
     ),
@@ -139,13 +157,20 @@ def validate(
     ),
     out: Path = typer.Option(..., "--out", "-o", help="The validation file to write (.mcap)."),
     protocol: Path | None = typer.Option(
-        None, "--protocol", "-p", help="Protocol file.  [default: the one the session recorded]"
+        None,
+        "--protocol",
+        "-p",
+        help="Protocol file.  [default: the one the session recorded]",
+        autocompletion=complete_protocol_file,
     ),
     subject: str | None = typer.Option(
         None, "--subject", help="Subject id.  [default: the session's]"
     ),
     exo: str | None = typer.Option(
-        None, "--exo", help="sim or tcp://HOST:PORT.  [default: the session's device]"
+        None,
+        "--exo",
+        help="sim or tcp://HOST:PORT.  [default: the session's device]",
+        autocompletion=complete_exo,
     ),
     key_file: Path | None = typer.Option(
         None, "--key-file", help="Pre-shared key of the device.  [default: the session's]"
@@ -154,6 +179,7 @@ def validate(
         None,
         "--participant",
         help="interactive or sim:linear, sim:power, sim:ideal.  [default: the session's]",
+        autocompletion=complete_participant,
     ),
     sim_seed: int | None = typer.Option(
         None, "--sim-seed", help="Seed of the simulated participant.  [default: the session's]"

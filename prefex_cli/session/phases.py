@@ -200,7 +200,8 @@ class PhaseDriver:
                 self.observer.phase_started(info)
             if waited and late is not None and until is not None and until():
                 waited, (grace_s, late_prompt) = False, late
-                info = replace(info, ends_s=self.clock.now_s() + grace_s, prompt=late_prompt)
+                now = self.clock.now_s()  # the grace counts from here, on the screen too
+                info = replace(info, starts_s=now, ends_s=now + grace_s, prompt=late_prompt)
                 self.observer.phase_started(info)  # the same phase, its end moved
         end = PhaseEnd(info.phase, info.comparison, profile_id, info.attempt, outcome)
         self.event(end)

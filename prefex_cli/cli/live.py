@@ -142,8 +142,9 @@ class LiveDisplay:
         self._draw(force=True)
 
     def answer_taken(self, shown: AnswerShown) -> None:
+        if shown.changed_from is None:
+            self.prompt_text = None  # answered: the question goes (a grace prompt stays)
         self.answer = shown
-        self.prompt_text = None  # answered: the question goes
         self._draw(force=True)
 
     def learning_updated(self, shown: LearningShown) -> None:

@@ -28,7 +28,7 @@ ANSWER_PROMPT = "Ask the participant: A or B?"  # the keys line lists the keys
 LATE_ANSWER_GRACE_S = 2.0
 LATE_ANSWER_PROMPT = (
     f"Answer taken after the window: another answer key within {LATE_ANSWER_GRACE_S:g} s "
-    "changes it; then the next comparison starts."
+    "changes it."
 )
 
 #: Builds the simulated participant for a comparison and attempt (None: interactive).

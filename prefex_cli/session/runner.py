@@ -83,7 +83,19 @@ class SessionRunner:
             return False
 
         self.driver.exo.set_profile(profile)
-        info = PhaseInfo(Phase.FAMILIARIZATION, "Familiarization", 0, 0, "familiarization", 0, 0)
+        comparisons_s = (
+            self.most_comparisons - len(self.answers)
+        ) * self.protocol.timing.comparison_s
+        info = PhaseInfo(
+            Phase.FAMILIARIZATION,
+            "Familiarization",
+            0,
+            0,
+            "familiarization",
+            0,
+            0,
+            after_s=comparisons_s,  # the session's time left counts the walk too
+        )
         self.driver.run(
             info,
             spec.duration_s,

@@ -179,3 +179,36 @@ def test_a_lost_link_stands_the_countdowns_still_and_the_repeat_counts_again() -
     again = PhaseInfo(Phase.TRIAL_A, "Comparison 2 of 3", 2, 3, "#4", 40.0, 45.0, 1, 23.0)
     display.phase_started(again)
     assert _session_left(display.starts[-1][1]) == "0:28"
+
+
+def test_the_familiarization_walk_counts_in_the_session_s_time_left(
+    tmp_path: Path, demo_protocol_path: Path
+) -> None:
+    """20 s of familiarization, then 4 comparisons of 14 s: 1:16 at the start; skipped (S) at
+    5 s, the first comparison starts with 0:56."""
+    keys = ScriptedKeys([(5.0, "s"), *((5.0 + 14 * k + 12.5, "a") for k in range(4))])
+    display = Watched()
+    settings = replace(
+        settings_for(_demo(demo_protocol_path), tmp_path / "s.mcap", ParticipantKind.INTERACTIVE),
+        familiarize=True,
+    )
+    run_session(settings, display, keys)
+    first, header = display.starts[0]
+    assert first.phase is Phase.FAMILIARIZATION and _session_left(header) == "1:16"
+    walk = [(t, h) for t, _, h in display.ticks if "Familiarization" in h]
+    assert all(_session_left(h) == clock_text(76 - t) for t, h in walk)
+    comparison = next(h for info, h in display.starts if info.phase is Phase.TRIAL_A)
+    assert _session_left(comparison) == "0:56"
+
+
+def test_the_grace_prompt_stays_when_the_late_answer_is_changed() -> None:
+    from prefex_cli.session.frontend import AnswerShown
+
+    display = Watched()
+    answer = PhaseInfo(Phase.ANSWER, "Comparison 1 of 2", 1, 2, "off", 12.0, 14.0, after_s=14.0)
+    display.phase_started(replace(answer, prompt="Ask the participant: A or B?"))
+    display.answer_taken(AnswerShown(1, (2, 3), "A"))  # late: the question goes
+    assert display.prompt_text is None
+    display.phase_started(replace(answer, starts_s=15.0, ends_s=17.0, prompt=LATE_ANSWER_PROMPT))
+    display.answer_taken(AnswerShown(1, (2, 3), "B", changed_from="A"))
+    assert display.prompt_text == LATE_ANSWER_PROMPT

@@ -29,7 +29,7 @@ sys.path.insert(0, str(REPO))
 import typer  # noqa: E402
 
 from bench.results import render_evaluation  # noqa: E402
-from prefex_cli.cli.main import app  # noqa: E402
+from prefex_cli.cli.app import app  # noqa: E402
 from prefex_cli.protocol import protocol_from_text  # noqa: E402
 from prefex_cli.protocol_ranges import RANGES, feature_bound  # noqa: E402
 
@@ -56,8 +56,6 @@ def _commands(command: Any, path: tuple[str, ...]) -> Iterator[tuple[tuple[str, 
         context = command.context_class(command, info_name=path[-1])
         for name in command.list_commands(context):
             sub = command.get_command(context, name)
-            if hasattr(command, "loaded"):  # the lazily loaded root group
-                sub = command.loaded(name)
             if sub is not None and not sub.hidden:
                 yield from _commands(sub, (*path, name))
     elif len(path) > 1:

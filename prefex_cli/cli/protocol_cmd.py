@@ -1,8 +1,8 @@
 """``prefex protocol check|show|prior``: validate a protocol file, print it resolved, or fit
 the beta prior the lab's earlier sessions call for.
 
-Plain lines (no rich console: about 20 ms of start-up, a fifth of what the command adds to its
-imports); the feature table is laid out as rich lays out a table without a box.
+Plain lines, so that a log or a pipe gets them as the terminal does; the feature table is laid
+out as rich lays out a table without a box.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import yaml
 from ..errors import ProtocolError
 from ..protocol import ProtocolSpec, load_protocol
 from ..records.features import FEATURE_NAMES, FEATURE_UNITS
-from .common import as_command
+from .common import as_command, complete_protocol_file
 
 #: a fitted box at least this share of the default's width (in log beta) is not worth setting
 WIDE_AS_DEFAULT = 0.8
@@ -33,9 +33,16 @@ def register(app: typer.Typer) -> None:
     app.add_typer(protocol_app, name="protocol")
 
 
-@protocol_app.command("check")
+@protocol_app.command(
+    "check", short_help="Validate a protocol file against every documented range, and summarize it."
+)
 def check(
-    path: Path = typer.Argument(..., metavar="PROTOCOL", help="The protocol YAML file."),
+    path: Path = typer.Argument(
+        ...,
+        metavar="PROTOCOL",
+        help="The protocol YAML file.",
+        autocompletion=complete_protocol_file,
+    ),
     strict: bool = typer.Option(
         False, "--strict", help="Refuse a file that leaves out a top-level section."
     ),
@@ -101,7 +108,12 @@ def _print_defaults_taken(spec: ProtocolSpec) -> None:
 
 @protocol_app.command("show")
 def show(
-    path: Path = typer.Argument(..., metavar="PROTOCOL", help="The protocol YAML file."),
+    path: Path = typer.Argument(
+        ...,
+        metavar="PROTOCOL",
+        help="The protocol YAML file.",
+        autocompletion=complete_protocol_file,
+    ),
 ) -> None:
     """Print the resolved protocol, every default filled in, as YAML."""
 
@@ -110,7 +122,9 @@ def show(
         typer.echo(yaml.safe_dump(spec.to_dict(), sort_keys=False), nl=False)
 
 
-@protocol_app.command("prior")
+@protocol_app.command(
+    "prior", short_help="Fit learning.beta_prior to the answers of earlier participants."
+)
 def prior(
     paths: list[Path] = typer.Argument(
         ...,

@@ -8,7 +8,7 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from prefex_cli.answers import Answer
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.log.writer import SessionWriter
 from prefex_cli.records.events import SessionEnd, ValidationResult, ValidationTrial
 from prefex_cli.records.session import SessionKind, ValidationSource
@@ -81,11 +81,18 @@ def test_inspect_a_file_cut_by_a_crash(tmp_path: Path, small_session: Written) -
         "truncated: the writer did not finish the file (a crash?); everything up to the "
         "last flush was read"
     )
-    assert result.output.splitlines() == [
-        *_head(path, 12.0, state, 2, 4),
-        *_channels(19, 2, 120, 300, 26),
-        *ANSWERS[:3],
-    ]
+    head = _head(path, 12.0, state, 2, 4)
+    resume = f"prefex session --resume {path} --out {tmp_path / 'crashed-2.mcap'}"
+    assert (
+        result.output.splitlines()
+        == [
+            *head[:7],
+            f"Resume:      {resume}",  # an unfinished session says how to continue it
+            *head[7:],
+            *_channels(19, 2, 120, 300, 26),
+            *ANSWERS[:3],
+        ]
+    )
 
 
 def test_inspect_errors_are_one_line(tmp_path: Path) -> None:

@@ -9,6 +9,7 @@ first key it did not expect. A :class:`Bound` is a documented range a number mus
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,34 +18,61 @@ from typing import Any
 import yaml
 
 from .errors import ProtocolError
+from .files import TEXT_FILE_CAP_BYTES, read_text
 
 _MISSING = object()
 
 
+#: How deep lists and mappings may nest in a prefex YAML file (the shipped ones reach 4).
+MAX_DEPTH = 32
+#: The most digits a number in a prefex YAML file may have (a torque, a duration, a seed).
+MAX_DIGITS = 30
+#: The most aliases (``*name``) a file may use: each one may expand to a copy of a subtree.
+MAX_ALIASES = 100
+
+_Loader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's C parser when present
+
+
 def load_yaml_mapping(path: Path | str, text: str | None = None) -> dict[str, Any]:
-    """Parse a YAML file whose top level must be a mapping."""
+    """Parse a YAML file whose top level must be a mapping.
+
+    Bounded: the file is checked before it is opened (a regular file of at most
+    TEXT_FILE_CAP_BYTES, no NUL byte, UTF-8), parsed with libyaml's C loader when installed,
+    and refused in one line when it nests deeper than MAX_DEPTH, holds a number of more than
+    MAX_DIGITS digits, or uses more than MAX_ALIASES aliases (checked on the event stream,
+    before anything is built)."""
     source = str(path)
     if text is None:
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise ProtocolError(source, "", "no such file", show_got=False) from None
-        except IsADirectoryError:
-            raise ProtocolError(
-                source, "", "expected a YAML file, got a directory", show_got=False
-            ) from None
-        except UnicodeDecodeError:
-            raise ProtocolError(source, "", "expected a UTF-8 text file", show_got=False) from None
+        problem, text = read_text(path)
+        if problem == "no such file":
+            raise ProtocolError(source, "", "no such file", show_got=False)
+        if problem is not None and problem.startswith("is a directory"):
+            raise ProtocolError(source, "", "expected a YAML file, got a directory", show_got=False)
+        if problem is not None:
+            raise ProtocolError(source, "", problem, show_got=False)
+    elif len(text) > TEXT_FILE_CAP_BYTES:
+        raise ProtocolError(
+            source, "", f"expected at most {TEXT_FILE_CAP_BYTES:,} characters", show_got=False
+        )
     try:
-        document = yaml.safe_load(text)
+        _check_shape(text)
+        document = yaml.load(text, Loader=_Loader)  # a safe loader (C or Python)
+    except _TooBig as exc:
+        raise ProtocolError(source, "", str(exc), show_got=False) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "somewhere"
         raise ProtocolError(
-            source, "", f"malformed YAML at {where}: {exc.problem}", show_got=False
+            source, "", f"malformed YAML at {where}: {_one_line(exc.problem)}", show_got=False
         ) from None
     except yaml.YAMLError as exc:
-        raise ProtocolError(source, "", f"malformed YAML: {exc}", show_got=False) from None
+        raise ProtocolError(
+            source, "", f"malformed YAML: {_one_line(str(exc))}", show_got=False
+        ) from None
+    except (ValueError, RecursionError, MemoryError) as exc:  # what the checks above forbid
+        raise ProtocolError(
+            source, "", f"cannot be read as YAML: {_one_line(str(exc))[:200]}", show_got=False
+        ) from None
     if document is None:
         raise ProtocolError(
             source, "", "the file is empty; expected a mapping of keys", show_got=False
@@ -52,6 +80,45 @@ def load_yaml_mapping(path: Path | str, text: str | None = None) -> dict[str, An
     if not isinstance(document, dict):
         raise ProtocolError(source, "", "expected a mapping of keys at the top level", document)
     return document
+
+
+class _TooBig(Exception):
+    """The document is beyond a limit of :func:`load_yaml_mapping` (the message says which)."""
+
+
+_NUMBER = re.compile(r"[-+]?(0[xob])?[0-9_.]+([eE][-+]?[0-9]+)?")
+
+
+def _check_shape(text: str) -> None:
+    """Walk the parser's events (no objects built, no recursion) for the limits."""
+    depth = aliases = 0
+    for event in yaml.parse(text, Loader=_Loader):
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise _TooBig(f"{_at(event)}: lists and mappings nest more than {MAX_DEPTH} deep")
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
+        elif isinstance(event, yaml.AliasEvent):
+            aliases += 1
+            if aliases > MAX_ALIASES:
+                raise _TooBig(f"{_at(event)}: more than {MAX_ALIASES} aliases")
+        elif isinstance(event, yaml.ScalarEvent) and not event.style:  # plain: None or ""
+            value = event.value
+            digits = sum(c.isdigit() for c in value)
+            if digits > MAX_DIGITS and _NUMBER.fullmatch(value):
+                raise _TooBig(
+                    f"{_at(event)}: a number of {digits:,} digits; expected at most {MAX_DIGITS}"
+                )
+
+
+def _at(event: Any) -> str:
+    mark = event.start_mark
+    return f"line {mark.line + 1}, column {mark.column + 1}" if mark else "somewhere"
+
+
+def _one_line(text: object) -> str:
+    return " ".join(str(text).split())
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,16 @@ PACKAGE = Path(__file__).resolve().parents[1] / "prefex_cli"
 
 #: room -> the rooms it may import (itself always allowed). A room is a top-level module or
 #: package of prefex_cli.
-GROUND = {"errors", "answers", "clock", "yaml_section", "records", "failpoints"}
+GROUND = {
+    "errors",
+    "answers",
+    "clock",
+    "yaml_section",
+    "records",
+    "failpoints",
+    "files",
+    "printable",
+}
 LEARNING = GROUND | {"learning"}
 DOMAIN = LEARNING | {"profiles", "power", "batch", "batch_export", "protocol", "protocol_ranges"}
 ALLOWED: dict[str, set[str]] = {

@@ -148,8 +148,8 @@ BAD = [
     ),
     (
         "timing:\n  trial_s: 20\n answer_s: 3\n",
-        "malformed YAML at line 3, column 2: expected <block end>, but found '<block mapping "
-        "start>'",
+        # libyaml's C parser's words (prefex parses with it when it is installed)
+        "malformed YAML at line 3, column 2: did not find expected key",
     ),
     ("- a\n- list\n", "expected a mapping of keys at the top level, got a list"),
     ("", "the file is empty; expected a mapping of keys"),

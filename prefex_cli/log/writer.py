@@ -134,6 +134,9 @@ class SessionWriter:
         except BaseException:
             with suppress(OSError):  # a full disk fails the close's flush too: said already
                 stream.close()
+            if not overwrite:  # the file is ours and holds nothing usable: a retry may reuse it
+                with suppress(OSError):
+                    os.unlink(path)
             raise
         writer._owns_stream = True
         return writer
@@ -157,7 +160,8 @@ class SessionWriter:
         what = f"the learning record of comparison {record.comparison}"
         self._add_checked(LEARNING_TOPIC, [(int(time_ns), encode_json(record.to_json(), what))])
         self.flush(sync=True)
-        self.learning_records += 1
+        if not self._failed():
+            self.learning_records += 1
 
     def telemetry(self, block: TelemetryBlock, clock_offset_ns: int) -> None:
         """Samples of any count, cut or joined into blocks of BLOCK_SAMPLES."""
@@ -179,6 +183,8 @@ class SessionWriter:
         self._check_open()
         self._write_encoded(TELEMETRY_BLOCK_TOPIC, TELEMETRY_TOPIC, self._telemetry.drain())
         self._write_encoded(MOCAP_BLOCK_TOPIC, MOCAP_TOPIC, self._mocap.drain())
+        if self._failed():
+            return
         with self._writing():
             self._writer.flush()
             if sync:
@@ -187,9 +193,13 @@ class SessionWriter:
 
     def close(self) -> None:
         """Finish the file (summary and index) and close it if this writer opened it; after a
-        write failure, only close it (what was flushed stays readable)."""
+        write failure, only close it (what was flushed stays readable).
+
+        A failure while finishing (the summary does not fit) raises its SessionWriteError once,
+        after the file is closed: every record flushed before it stays readable."""
         if self._closed:
             return
+        failed_now: SessionWriteError | None = None
         if self.failure is None:
             failpoint("close")
             try:
@@ -198,13 +208,15 @@ class SessionWriter:
                     self._writer.finish()
                     self._stream.flush()
                     _fsync(self._stream)
-            except SessionWriteError:
-                pass  # recorded in self.failure; the caller has already been told once
+            except SessionWriteError as exc:
+                failed_now = exc
         self._closed = True
         if self._owns_stream:
             # the failure was reported; closing a full disk's file may fail again
             with suppress(OSError):
                 self._stream.close()
+        if failed_now is not None:
+            raise failed_now
 
     @property
     def closed(self) -> bool:
@@ -214,14 +226,18 @@ class SessionWriter:
 
     @contextmanager
     def _writing(self) -> Iterator[None]:
-        """Skip the body once failed; turn the first OSError into one SessionWriteError."""
-        if self.failure is not None:
-            return
+        """Turn the first OSError of the body into one SessionWriteError (the caller skips the
+        body once failed: :meth:`_failed`). A contextmanager must yield, so it always does."""
         try:
             yield
         except OSError as exc:
-            self.failure = SessionWriteError(self.name, exc.strerror or str(exc))
-            raise self.failure from None
+            if self.failure is None:
+                self.failure = SessionWriteError(self.name, exc.strerror or str(exc))
+                raise self.failure from None
+            # a write after the failure (the caller did not check): dropped, said already
+
+    def _failed(self) -> bool:
+        return self.failure is not None
 
     def _check_open(self) -> None:
         if self._closed:
@@ -236,6 +252,8 @@ class SessionWriter:
 
     def _add_checked(self, topic: str, messages: Iterable[Message]) -> None:
         self._check_open()
+        if self._failed():
+            return
         with self._writing():
             self._add(topic, messages)
 
@@ -250,6 +268,8 @@ class SessionWriter:
         self, block_topic: str, sample_topic: str, encoded: tuple[list[Message], list[Message]]
     ) -> None:
         blocks, samples = encoded
+        if self._failed():
+            return
         with self._writing():
             self._add(block_topic, blocks)
             self._add(sample_topic, samples)

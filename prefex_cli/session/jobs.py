@@ -250,12 +250,22 @@ def _open(
             run.validation,
         )
         writer = SessionWriter.create(settings.out, metadata, overwrite=settings.overwrite)
+    except SessionWriteError as exc:  # not even the metadata fits: nothing was recorded
+        _safe(exo)
+        device.close()
+        _close_lsl(lsl)
+        raise SessionFileError(
+            exc.path,
+            f"cannot be written ({exc.reason}); assistance is off and nothing was recorded: "
+            "run the command again with --out on a disk with room",
+        ) from None
     except BaseException:
         _safe(exo)
         device.close()
         _close_lsl(lsl)
         raise
     publishers = lsl_publishers(lsl, clock)
+    closing: SessionWriteError | None = None
     driver = PhaseDriver(
         clock,
         exo,
@@ -277,7 +287,7 @@ def _open(
         raise SessionAborted(_stopped(settings, run, reason, writer)) from None
     except SessionWriteError as exc:
         _safe(exo)
-        raise SessionFileError(exc.path, _write_failed(settings, run, exc)) from None
+        raise SessionFileError(exc.path, _write_failed(settings, run, exc, writer)) from None
     except PrefexError as exc:
         _safe(exo)
         _log(driver, Error(str(exc)))
@@ -294,9 +304,15 @@ def _open(
         for publisher in publishers:
             if publisher.failure is not None:
                 _log(driver, Error(publisher.failure))
-        writer.close()
-        device.close()
-        _close_lsl(lsl)
+        try:
+            writer.close()
+        except SessionWriteError as exc:  # the summary did not fit: the records are kept
+            closing = exc
+        finally:
+            device.close()
+            _close_lsl(lsl)
+    if closing is not None:  # only reached when nothing else went wrong (said already)
+        raise SessionFileError(closing.path, _write_failed(settings, run, closing, writer))
 
 
 def _close_lsl(streams: LslStreams | None) -> None:
@@ -337,6 +353,11 @@ def _end(driver: PhaseDriver, outcome: SessionOutcome) -> None:
 def resume_command(out: Path) -> str:
     """The exact command that continues the session in ``out``, with a new file name that
     does not exist yet (s2.mcap -> s2-2.mcap, s2-2.mcap -> s2-3.mcap)."""
+    return f"prefex session --resume {out} --out {_next_name(out)}"
+
+
+def _next_name(out: Path) -> Path:
+    """``out``'s next free name: s2.mcap -> s2-2.mcap, s2-2.mcap -> s2-3.mcap."""
     stem, number = out.stem, 2
     base, _, tail = stem.rpartition("-")
     if base and tail.isdigit():
@@ -345,7 +366,7 @@ def resume_command(out: Path) -> str:
     while candidate.exists():
         number += 1
         candidate = out.with_name(f"{stem}-{number}{out.suffix}")
-    return f"prefex session --resume {out} --out {candidate}"
+    return candidate
 
 
 def _stopped(settings: SessionSettings, run: _Run, reason: str, writer: SessionWriter) -> str:
@@ -362,11 +383,22 @@ def _stopped(settings: SessionSettings, run: _Run, reason: str, writer: SessionW
     )
 
 
-def _write_failed(settings: SessionSettings, run: _Run, exc: SessionWriteError) -> str:
+def _write_failed(
+    settings: SessionSettings, run: _Run, exc: SessionWriteError, writer: SessionWriter
+) -> str:
+    """The one line of a write failure: why, that assistance is off, what is kept, and the
+    exact command that goes on (once there is room, or with --out on another disk)."""
     if run.kind is SessionKind.VALIDATION:
-        return f"cannot be written ({exc.reason}); assistance is off. Validate again elsewhere."
+        source = run.validation.source_session if run.validation is not None else "SESSION"
+        return (
+            f"cannot be written ({exc.reason}); assistance is off and the validation stopped. "
+            f"Once there is room, validate again: prefex validate {source} --out "
+            f"{_next_name(settings.out)} (or --out on a disk with room)"
+        )
+    learned = run.answered + writer.learning_records
+    planned = settings.protocol.comparisons
     return (
-        f"cannot be written ({exc.reason}); assistance is off and what was recorded up to the "
-        f"last flush is kept. To continue where there is room: prefex session --resume "
-        f"{settings.out} --out OTHER/NEW.mcap"
+        f"cannot be written ({exc.reason}); assistance is off and what was answered is kept "
+        f"({learned} of {planned} comparisons). Once there is room, continue: "
+        f"{resume_command(settings.out)} (or --out on a disk with room)"
     )

@@ -16,7 +16,10 @@ def test_a_full_disk_is_one_line(tmp_path: Path) -> None:
     protocol.write_text(FAST_PROTOCOL)
     run = prefex("session", "-p", protocol, *SEEDS, "--fast", "-o", "/dev/full", "--overwrite")
     assert run.returncode == 1
-    assert run.stderr == "Error: /dev/full: cannot be written (No space left on device)\n"
+    assert run.stderr == (
+        "Error: /dev/full: cannot be written (No space left on device); assistance is off and "
+        "nothing was recorded: run the command again with --out on a disk with room\n"
+    )
 
 
 def test_a_file_size_limit_mid_session_is_one_line_and_the_session_resumes(tmp_path: Path) -> None:
@@ -47,12 +50,12 @@ def test_a_file_size_limit_mid_session_is_one_line_and_the_session_resumes(tmp_p
         timeout=120,
     )
     assert done.returncode == 1
+    learned = len(read_session(out, telemetry=False).learning)
     assert done.stderr == (
         f"Error: {out}: cannot be written (File too large); assistance is off and what was "
-        "recorded up to the last flush is kept. To continue where there is room: prefex "
-        f"session --resume {out} --out OTHER/NEW.mcap\n"
+        f"answered is kept ({learned} of 4 comparisons). Once there is room, continue: prefex "
+        f"session --resume {out} --out {tmp_path / 's-2.mcap'} (or --out on a disk with room)\n"
     )
-    learned = len(read_session(out, telemetry=False).learning)
     assert 0 < learned < 4
     second = tmp_path / "s-2.mcap"
     resumed = prefex("session", "--resume", out, "--out", second)

@@ -78,7 +78,8 @@ def prepare_resume(
     _refuse_a_segment_as_output(out, chain)
     settings = inherited_settings(chain, options, out, overwrite)
     last = chain.segments[-1]
-    previous_end = chain.last_log_time_ns
+    virtual = chain.metadata.clock is ClockKind.VIRTUAL
+    previous_end = last_sample_time_ns(chain) if virtual else chain.last_log_time_ns
     segment = SegmentRecord(
         index=last.metadata.segment.index + 1,
         resumed_from=last.path,
@@ -86,9 +87,27 @@ def prepare_resume(
         session_id=chain.metadata.segment.session_id,
         previous_end_ns=previous_end,
     )
-    virtual = chain.metadata.clock is ClockKind.VIRTUAL
     origin = previous_end + SEGMENT_GAP_NS if virtual and previous_end is not None else None
     return ResumePlan(chain, settings, segment, reports, origin)
+
+
+def last_sample_time_ns(chain: SessionChain) -> int | None:
+    """The chain's last log time, its telemetry's and motion capture's last samples included.
+
+    A block's message carries its first sample's log time, so the records alone end up to a
+    block early; the segments' samples are read (from the last segment back to the first one
+    that has any), so a resumed segment on the virtual clock starts after every sample."""
+    last = chain.last_log_time_ns
+    for segment in reversed(chain.segments):
+        data = read_session(segment.path, telemetry=True)
+        samples = [
+            int(times[-1])
+            for times in (data.telemetry_log_time_ns, data.mocap_log_time_ns)
+            if len(times)
+        ]
+        if samples:
+            return max([*samples, *([] if last is None else [last])])
+    return last
 
 
 def salvage_in_place(path: Path) -> SalvageReport | None:

@@ -95,7 +95,12 @@ def group_files(infos: Iterable[FileInfo]) -> tuple[dict[str, SubjectFiles], lis
             sessions.setdefault(info.subject, []).append(info)
     warnings: list[str] = []
     for subject, files in sessions.items():
-        chains = _chains(files)
+        chains = []
+        for chain in _chains(files):
+            branch, fork = _continuing_branch(chain)
+            chains.append(branch)
+            if fork:
+                warnings.append(f"subject {subject}: {fork}")
         latest = chains[-1]
         groups[subject].session = [i.path for i in latest]
         groups[subject].session_id = latest[0].session_id
@@ -128,6 +133,40 @@ def _chains(files: list[FileInfo]) -> list[list[FileInfo]]:
         else:
             chains.append([info])
     return [sorted(chain, key=lambda i: i.segment_index) for chain in chains]
+
+
+def _continuing_branch(chain: list[FileInfo]) -> tuple[list[FileInfo], str]:
+    """The branch of a forked session that continues (the longest from segment 0, the most
+    recent of equal length), and one line saying what forked and what was left out ("" when
+    the chain did not fork: two resumes of one file at once, before prefex locked sessions)."""
+    indices = [info.segment_index for info in chain]
+    if len(set(indices)) == len(indices):
+        return chain, ""
+    by_name = {Path(info.path).name: info for info in chain}
+
+    def parent(info: FileInfo) -> FileInfo | None:
+        found = by_name.get(Path(info.resumed_from).name) if info.resumed_from else None
+        if found is None or found.segment_index != info.segment_index - 1:
+            return None
+        return found
+
+    continued = {id(p) for info in chain if (p := parent(info)) is not None}
+    branches = []
+    for leaf in (info for info in chain if id(info) not in continued):
+        branch = [leaf]
+        while (up := parent(branch[0])) is not None:
+            branch.insert(0, up)
+        branches.append(branch)
+    kept = max(branches, key=lambda b: (len(b), b[-1].created_utc, b[-1].path))
+    left = [info for info in chain if all(info is not k for k in kept)]
+    forks = [info for info in kept if sum(1 for c in chain if parent(c) is info) > 1] or kept[:1]
+    at = forks[0]
+    children = " and ".join(c.path for c in chain if parent(c) is at)
+    return kept, (
+        f"the session forked: {at.path} is continued by {children or 'two segments'} (two "
+        f"resumes at once); analyzed the branch that continues ({', '.join(i.path for i in kept)})"
+        f", left out {', '.join(i.path for i in left)}"
+    )
 
 
 def _linked(chains: list[list[FileInfo]], info: FileInfo) -> list[FileInfo] | None:

@@ -266,6 +266,12 @@ def frontend(settings: SessionSettings) -> Iterator[tuple[SessionObserver, Opera
 
 
 def _print_resume(plan: ResumePlan) -> None:
+    if plan.lock is not None and plan.lock.stale_pid is not None:
+        console.print(
+            f"Took over the session's lock from prefex process {plan.lock.stale_pid}, which "
+            "is no longer running.",
+            markup=False,
+        )
     for report in plan.salvaged:
         console.print(report.summary(), markup=False)
     chain = plan.chain

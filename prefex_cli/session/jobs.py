@@ -20,6 +20,7 @@ from ..errors import PrefexError, SessionAborted, SessionFileError, SessionWrite
 from ..exo.device import Exoskeleton
 from ..learning.learner import Learner
 from ..log.chain import SessionChain
+from ..log.lock import lock_new_session
 from ..log.writer import SessionWriter
 from ..lsl.outlets import LslStreams
 from ..profiles import TorqueProfile
@@ -84,6 +85,20 @@ def run_session(
     resume: ResumePlan | None = None,
 ) -> SessionOutcome:
     """Run (or continue, with ``resume``) a learning session into ``settings.out``."""
+    lock = lock_new_session(settings.out) if resume is None else resume.lock
+    try:
+        return _run_session(settings, observer, keys, resume)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run_session(
+    settings: SessionSettings,
+    observer: SessionObserver | None,
+    keys: OperatorInput | None,
+    resume: ResumePlan | None,
+) -> SessionOutcome:
     protocol = settings.protocol
     run = _session_run(settings) if resume is None else _resumed_run(resume)
     learner = learner_for(protocol, run.batch, run.seeds.learner or 0)

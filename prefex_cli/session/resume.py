@@ -12,14 +12,23 @@ kind of device), ``--key-file``, ``--familiarize``, ``--overwrite``.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
+from contextlib import suppress
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..errors import SessionFileError, UsageError
 from ..failpoints import failpoint
-from ..log.chain import SEGMENT_GAP_NS, SessionChain, find_segments, read_chain
+from ..log.chain import (
+    SEGMENT_GAP_NS,
+    SegmentIdentity,
+    SessionChain,
+    find_segments,
+    read_chain,
+)
+from ..log.lock import SessionLock, lock_session
 from ..log.reader import read_session
 from ..log.salvage import SalvageReport, salvage
 from ..protocol import ProtocolSpec, recorded_protocol
@@ -46,6 +55,7 @@ class ResumePlan:
     segment: SegmentRecord
     salvaged: tuple[SalvageReport, ...]
     clock_origin_ns: int | None  # the virtual clock's origin (after the previous segment)
+    lock: SessionLock | None = None  # the session's lock, held until the segment is written
 
     @property
     def replayed(self) -> int:
@@ -55,11 +65,42 @@ class ResumePlan:
 def prepare_resume(
     path: Path, out: Path, options: SessionOptions, overwrite: bool = False
 ) -> ResumePlan:
-    """Salvage, read and check the session ``path`` belongs to; the settings to continue it."""
+    """Lock, salvage, read and check the session ``path`` belongs to; the settings to
+    continue it. The plan holds the session's lock (log/lock.py) until the new segment is
+    written: a second writer of the session is refused before it touches any file."""
     segments = find_segments(path)
-    reports = tuple(r for s in segments if (r := salvage_in_place(Path(s.path))) is not None)
-    failpoint("resume:salvaged")
-    chain = read_chain([s.path for s in segments])
+    _refuse_other_kinds(path, segments)
+    lock = lock_session(segments[0].path)
+    try:
+        segments = find_segments(path)  # another writer may have ended just before the lock
+        reports = tuple(r for s in segments if (r := salvage_in_place(Path(s.path))) is not None)
+        failpoint("resume:salvaged")
+        chain = read_chain([s.path for s in segments])
+        plan = _plan(path, out, options, overwrite, chain, reports)
+    except BaseException:
+        lock.release()
+        raise
+    return replace(plan, lock=lock)
+
+
+def _refuse_other_kinds(path: Path, segments: list[SegmentIdentity]) -> None:
+    """Only a learning session resumes: a validation file is refused before anything (its
+    salvage included) touches it."""
+    kind = segments[0].kind
+    if kind is not SessionKind.SESSION:
+        raise SessionFileError(
+            str(path), f"is a {kind} file; only a learning session can be resumed"
+        )
+
+
+def _plan(
+    path: Path,
+    out: Path,
+    options: SessionOptions,
+    overwrite: bool,
+    chain: SessionChain,
+    reports: tuple[SalvageReport, ...],
+) -> ResumePlan:
     if chain.metadata.kind is not SessionKind.SESSION:
         raise SessionFileError(
             str(path), f"is a {chain.metadata.kind} file; only a learning session can be resumed"
@@ -122,10 +163,27 @@ def salvage_in_place(path: Path) -> SalvageReport | None:
         return None
     backup = path.with_name(path.name + ".crashed")
     repaired = path.with_name(path.name + ".salvaged")
-    shutil.copyfile(path, backup)
-    report = salvage(backup, repaired, overwrite=True)
-    os.replace(repaired, path)
+    had_backup = backup.exists()
+    try:
+        shutil.copyfile(path, backup)
+        report = salvage(backup, repaired, overwrite=True)
+        os.replace(repaired, path)
+    except OSError as exc:  # a full disk, a size limit, a read-only folder: FILE is as it was
+        leftovers = [repaired, repaired.with_name(repaired.name + ".partial")]
+        for leftover in leftovers if had_backup else [*leftovers, backup]:
+            with suppress(OSError):
+                leftover.unlink()
+        raise SessionFileError(str(path), _cannot_salvage(exc)) from None
     return replace(report, out_path=str(path))  # the salvage now lives at FILE
+
+
+def _cannot_salvage(exc: OSError) -> str:
+    reason = exc.strerror or str(exc)
+    if exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
+        hint = "copy the session's files to a folder you can write and resume there"
+    else:
+        hint = "make room (the salvage needs about twice the file's size) and run it again"
+    return f"crashed, and cannot be salvaged in place ({reason}); nothing was changed: {hint}"
 
 
 def _segments_note(chain: SessionChain) -> str:

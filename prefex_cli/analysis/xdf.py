@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SessionFileError, UsageError
+from ..files import input_problem
 
 INSTALL_HINT = "pip install 'prefex[lsl]'"
 _QUIET_MESSAGES = ("Segments and clock-segments differ",)  # clock resets get their own note
@@ -83,8 +84,9 @@ def require_pyxdf(option: str = "--xdf") -> ModuleType:
 def read_xdf(path: Path | str) -> XdfRecording:
     """Read one XDF file; SessionFileError naming the file if it cannot be read."""
     name = str(path)
-    if not Path(path).is_file():
-        raise SessionFileError(name, "no such file")
+    problem = input_problem(path)
+    if problem is not None:
+        raise SessionFileError(name, problem)
     with open(path, "rb") as probe:
         if probe.read(4) != b"XDF:":
             raise SessionFileError(name, "not an XDF file (it does not start with 'XDF:')")

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TypeVar
 
 from ..errors import SessionFileError
+from ..files import input_problem, is_regular_file
 from ..records.base import frozen
 from ..records.events import AnswerTaken
 from ..records.session import (
@@ -53,7 +54,11 @@ class SegmentIdentity:
     def of(cls, path: str | Path) -> SegmentIdentity:
         """From the file's ``prefex`` Metadata record: through the summary of a finished file,
         else among the first records of a crashed one (a few small reads either way); a file
-        whose record lacks the segment keys (an older prefex) is read instead."""
+        whose record lacks the segment keys (an older prefex) is read instead. A path that is
+        not a regular file (a named pipe, a device) is refused before it is opened."""
+        problem = input_problem(path)
+        if problem is not None:
+            raise SessionFileError(str(path), problem)
         record = summary_metadata(path, METADATA_RECORD) or leading_metadata(path, METADATA_RECORD)
         if record is not None and "session_id" in record and "resumed_from" in record:
             return cls(
@@ -145,6 +150,8 @@ class _Beside:
         if folder not in self._folders:
             found = []
             for candidate in sorted(folder.glob("*.mcap")):
+                if not is_regular_file(candidate):  # a named pipe would hang the search
+                    continue
                 identity = _identify_quietly(candidate)
                 if identity is None or identity.resumed_from is None:
                     continue

@@ -27,6 +27,7 @@ from typing import Any, BinaryIO
 import zstandard
 
 from ..errors import SessionFileError
+from ..files import input_problem
 from .mcap_summary import (
     MAGIC,
     RECORD,
@@ -184,7 +185,11 @@ def _metadata_at(handle: BinaryIO, offset: int) -> tuple[str, dict[str, str]]:
 
 
 def _open(path: str) -> BinaryIO:
-    """The file, checked to be an MCAP file (SessionFileError naming it, if not)."""
+    """The file, checked to be an MCAP file (SessionFileError naming it, if not); checked to
+    be a regular file before it is opened (a named pipe would wait for a writer)."""
+    problem = input_problem(path)
+    if problem is not None and problem != "no such file" and not problem.startswith("is a dir"):
+        raise SessionFileError(path, problem)
     try:
         handle = open(path, "rb")  # noqa: SIM115 - the caller closes it
         start = handle.read(len(MAGIC))

@@ -233,7 +233,15 @@ def preferred_profile(chain: SessionChain, allow_incomplete: bool = False) -> To
             f"answered); finish it with `prefex session --resume {last} --out NEW.mcap`, or "
             "pass --allow-incomplete to validate what was learned so far",
         )
-    record = chain.metadata.batch[final.preferred_id]
+    batch = chain.metadata.batch
+    if not 0 <= final.preferred_id < len(batch):  # a crafted or damaged file
+        raise SessionFileError(
+            chain.segments[-1].path,
+            f"comparison {final.comparison}'s learning record prefers profile "
+            f"#{final.preferred_id}, which the session's batch of {len(batch)} profiles does "
+            "not hold",
+        )
+    record = batch[final.preferred_id]
     return TorqueProfile(record.features, final.preferred_id)
 
 

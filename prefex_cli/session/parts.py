@@ -68,6 +68,11 @@ class Device:
 
 def open_device(settings: SessionSettings, clock: Clock) -> Device:
     """The simulator (ticking on its own thread in real time) or the networked device."""
+    if settings.exo.simulated and settings.exo.key_file is not None:
+        raise UsageError(
+            f"--key-file {settings.exo.key_file}: the simulator (--exo sim) takes no key; a "
+            "key file is for a networked exoskeleton (--exo tcp://HOST:PORT)"
+        )
     if settings.exo.simulated:
         from ..exo.sim.simulated import RealTimeDriver, SimulatedExo
         from ..exo.sim.walker import WalkerParams

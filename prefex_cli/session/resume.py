@@ -116,6 +116,8 @@ def _plan(
         raise SessionFileError(
             str(path), f"is complete ({done}{_segments_note(chain)}); nothing to resume"
         )
+    if not chain.metadata.batch:
+        raise SessionFileError(chain.first.path, "records an empty batch; nothing to resume")
     _refuse_a_segment_as_output(out, chain)
     settings = inherited_settings(chain, options, out, overwrite)
     last = chain.segments[-1]

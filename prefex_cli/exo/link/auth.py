@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...errors import UsageError
+from ...files import input_problem
 
 KEY_BYTES = 32
 MIN_DISTINCT_BYTES = 16
@@ -93,6 +94,9 @@ def write_key_file(path: Path | str) -> Path:
 def load_key(path: Path | str) -> bytes:
     """The 32-byte key in ``path``; KeyFileError if group/other may read it or it is not a key."""
     source = Path(path)
+    problem = input_problem(source, cap_bytes=4096)
+    if problem is not None and problem != "no such file":
+        raise KeyFileError(source, f"the key file {problem}")
     try:
         info = source.stat()
         text = source.read_text(encoding="ascii")

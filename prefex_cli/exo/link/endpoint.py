@@ -38,14 +38,15 @@ class LinkTiming:
 
 def parse_address(address: str) -> tuple[str, int]:
     """``tcp://HOST:PORT`` -> (host, port); UsageError otherwise."""
-    parts = urlsplit(address)
-    try:
+    try:  # urlsplit itself refuses some (an unclosed IPv6 bracket: "tcp://[::1")
+        parts = urlsplit(address)
         port = parts.port
+        hostname = parts.hostname
     except ValueError:
-        port = None
-    if parts.scheme != "tcp" or not parts.hostname or port is None or parts.path:
+        raise UsageError(f"--exo: expected tcp://HOST:PORT, got {address!r}") from None
+    if parts.scheme != "tcp" or not hostname or port is None or parts.path:
         raise UsageError(f"--exo: expected tcp://HOST:PORT, got {address!r}")
-    return parts.hostname, port
+    return hostname, port
 
 
 def default_host_name() -> str:

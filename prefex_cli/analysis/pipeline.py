@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+from ..errors import SessionFileError
 from .group import group_metrics
 from .inputs import FileInfo, SubjectFiles, collect_files, group_files, identify
 from .render.plan import (
@@ -84,7 +85,32 @@ def analyze_paths(
     xdf_options: XdfOptions | None = None,
 ) -> AnalysisResult:
     """Analyze session and validation files (or folders of them) into ``out_dir``; ``mvnx``
-    and ``xdf`` map a subject to its motion-capture recording (MVNX export, XDF recording)."""
+    and ``xdf`` map a subject to its motion-capture recording (MVNX export, XDF recording).
+
+    A report that cannot be written (a full disk, a file-size limit, a read-only folder) is one
+    SessionFileError naming the file: the inputs are only read, so nothing is lost, and the
+    same command with another --out writes the report."""
+    try:
+        return _analyze_paths(paths, out_dir, mvnx, progress, workers, xdf, xdf_options)
+    except OSError as exc:
+        where = exc.filename if exc.filename else out_dir
+        raise SessionFileError(
+            str(where),
+            f"cannot be written ({exc.strerror or exc}); the report in {out_dir} is incomplete "
+            "and the session files are untouched (they are only read): run the same command "
+            "again with --out on a disk with room",
+        ) from None
+
+
+def _analyze_paths(
+    paths: Iterable[Path | str],
+    out_dir: Path,
+    mvnx: Mapping[str, Path] | None,
+    progress: Progress | None,
+    workers: int | None,
+    xdf: Mapping[str, Path] | None,
+    xdf_options: XdfOptions | None,
+) -> AnalysisResult:
     tracker = _Tracker(progress)
     files, missing = collect_files(paths)
     problems: list[Problem] = list(missing)

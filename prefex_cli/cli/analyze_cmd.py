@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import typer
 
 from ..errors import UsageError
+from ..printable import printable
 from .common import as_command, fail
 
 if TYPE_CHECKING:  # the analysis (matplotlib) loads only when a command uses it
@@ -118,13 +119,16 @@ def analyze_with_progress(
     with _progress() as on_progress:
         result = analyze_paths(list(paths), out, mvnx, on_progress, workers, xdf, xdf_options)
     for line in result.problems:
-        typer.echo(f"Skipped: {line}", err=True)
+        typer.echo(printable(f"Skipped: {line}"), err=True)
     for line in result.warnings:
-        typer.echo(f"Warning: {line}", err=True)
+        typer.echo(printable(f"Warning: {line}"), err=True)
     if result.ok and result.report_html is not None:
+        subjects = ", ".join(result.subjects)
         typer.echo(
-            f"Analyzed {len(result.subjects)} subject(s) from "
-            f"{len(result.analyzed)} file(s): {', '.join(result.subjects)}"
+            printable(
+                f"Analyzed {len(result.subjects)} subject(s) from "
+                f"{len(result.analyzed)} file(s): {subjects}"
+            )
         )
         typer.echo(f"Report: {result.report_html}")
         typer.echo(f"Summary: {result.summary_json}; tables and figures in {out}")

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import typer
 
 from ..errors import PrefexError, SessionAborted, UsageError
+from ..printable import printable
 
 if TYPE_CHECKING:  # loaded by the commands that use them, not by every command
     from rich.console import Console
@@ -46,8 +47,8 @@ def __getattr__(name: str) -> Console:
 
 
 def error_line(text: str) -> None:
-    """One line on stderr as it is (no markup), through the error console."""
-    _console(True).print(text, markup=False, soft_wrap=True)
+    """One line on stderr (no markup, control characters escaped), through the error console."""
+    _console(True).print(printable(text), markup=False, soft_wrap=True)
 
 
 def set_debug(debug: bool) -> None:
@@ -79,7 +80,7 @@ def user_errors() -> Iterator[None]:
         if _state["debug"]:
             raise
         how = str(exc) or "Ctrl-C"
-        _console(True).print(f"Stopped: interrupted ({how}).", markup=False)
+        _console(True).print(printable(f"Stopped: interrupted ({how})."), markup=False)
         raise typer.Exit(130) from None
 
 

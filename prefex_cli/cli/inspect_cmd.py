@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from ..log.inspect import inspect_file, inspection_lines
+from ..printable import printable
 from .common import as_command
 
 
@@ -30,4 +31,4 @@ def inspect(
             if number:
                 typer.echo("")
             for line in inspection_lines(inspect_file(path)):
-                typer.echo(line)
+                typer.echo(printable(line))

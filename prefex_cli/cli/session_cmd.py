@@ -12,6 +12,7 @@ from rich.table import Table
 
 from ..errors import UsageError
 from ..log.chain import read_chain
+from ..printable import printable
 from ..records.features import FEATURE_NAMES, FEATURE_UNITS
 from ..session.frontend import NoInput, OperatorInput, SessionObserver
 from ..session.jobs import ValidationOutcome, run_session, run_validation
@@ -253,7 +254,7 @@ def _options(
 def frontend(settings: SessionSettings) -> Iterator[tuple[SessionObserver, OperatorInput]]:
     """The live display and the keyboard for real-time sessions; a progress bar for --fast."""
     if settings.fast and settings.participant.simulated:
-        with FastProgress(console, settings.subject) as progress:
+        with FastProgress(console, printable(settings.subject)) as progress:
             yield progress, NoInput()
         return
     if settings.fast:
@@ -261,7 +262,7 @@ def frontend(settings: SessionSettings) -> Iterator[tuple[SessionObserver, Opera
             "--fast needs a simulated participant (--participant sim:...): a person cannot "
             "answer on the virtual clock"
         )
-    with TerminalKeys() as keys, LiveDisplay(console, settings.subject) as display:
+    with TerminalKeys() as keys, LiveDisplay(console, printable(settings.subject)) as display:
         yield display, keys
 
 
@@ -278,7 +279,7 @@ def _print_resume(plan: ResumePlan) -> None:
     settings = plan.settings
     segments = "" if len(chain.segments) == 1 else f" ({len(chain.segments)} segments)"
     console.print(
-        f"Resuming {settings.subject}'s session{segments}: {plan.replayed} "
+        f"Resuming {printable(settings.subject)}'s session{segments}: {plan.replayed} "
         f"answer{'' if plan.replayed == 1 else 's'} replayed, "
         f"continuing at comparison {plan.replayed + 1} of {settings.protocol.comparisons} "
         f"on {settings.exo.address}, {'virtual clock' if settings.fast else 'real time'}.",

@@ -229,6 +229,7 @@ class SessionWriter:
         """Turn the first OSError of the body into one SessionWriteError (the caller skips the
         body once failed: :meth:`_failed`). A contextmanager must yield, so it always does."""
         try:
+            failpoint("write")
             yield
         except OSError as exc:
             if self.failure is None:

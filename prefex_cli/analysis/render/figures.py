@@ -5,6 +5,7 @@ Loaded only in the process that draws (plan.draw_job): importing it loads matplo
 
 from __future__ import annotations
 
+import errno
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,6 +19,12 @@ from .plan import PER_SUBJECT_KINDS, FigureFile, FigureJob, source_names
 from .profile_figures import ProfilesCanvas
 from .style import styled
 
+#: What a full disk, a file-size limit or a read-only folder raises: the whole report fails
+#: in one line (pipeline.analyze_paths), not figure by figure.
+_CANNOT_WRITE = frozenset(
+    {errno.ENOSPC, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EDQUOT, errno.EIO}
+)
+
 
 def draw(
     job: FigureJob, subjects: Sequence[SubjectMetrics], group: GroupMetrics, directory: Path
@@ -28,6 +35,10 @@ def draw(
     try:
         with styled():
             drawn = _draw(job, subjects, group, directory)
+    except OSError as exc:
+        if exc.errno in _CANNOT_WRITE:  # the disk, not the figure: the report cannot be written
+            raise
+        return [], f"figure '{job.label}' could not be drawn ({type(exc).__name__}: {exc})"
     except Exception as exc:  # reported as one line, the report goes on
         return [], f"figure '{job.label}' could not be drawn ({type(exc).__name__}: {exc})"
     if isinstance(drawn, list):

@@ -49,7 +49,7 @@ def main() -> None:
         protocol = folder / "p.yaml"
         protocol.write_text(FAST_PROTOCOL)
         reference = folder / "ref.mcap"
-        args = ["session", "-p", protocol, "--subject", "J1", *SEEDS, "--fast"]
+        args: list[str | Path] = ["session", "-p", protocol, "--subject", "J1", *SEEDS, "--fast"]
         assert prefex(*args, "-o", reference).returncode == 0
         segments = [folder / "j.mcap"]
         first = prefex(*args, "-o", segments[0], failpoint=kills[0])

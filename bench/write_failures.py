@@ -8,7 +8,9 @@ the table says which). For each run it counts tracebacks (the target is 0), chec
 failure is one ``Error:`` line, then goes on as the line says (resume, validate or analyze
 again without the fault, the files moved off a full disk first) and checks that the result
 is the uninterrupted run's: the same answers, the same validation, the same analysis.
-``--quick``: 3 limits and 1 disk size. Prints a table and ends with one line of JSON.
+The session has 12 comparisons (a file of about 10 MB, so every limit falls inside it);
+``--quick``: 4 comparisons, 3 limits and 1 disk size. Prints a table and ends with one line of
+JSON.
 """
 
 from __future__ import annotations
@@ -77,9 +79,9 @@ def _session_args(protocol: Path, out: Path) -> list[str | Path]:
     return ["session", "-p", protocol, "--subject", "B1", *SEEDS, "--fast", "-o", out]
 
 
-def _reference(root: Path) -> Reference:
+def _reference(root: Path, comparisons: int) -> Reference:
     protocol = root / "p.yaml"
-    protocol.write_text(FAST_PROTOCOL)
+    protocol.write_text(FAST_PROTOCOL.replace("comparisons: 4", f"comparisons: {comparisons}"))
     session = root / "ref.mcap"
     assert prefex(*_session_args(protocol, session)).returncode == 0
     crashed = root / "crashed.mcap"
@@ -169,7 +171,9 @@ def _case(command: str, fault: tuple[str, int], ref: Reference, work: Path) -> C
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="3 limits and 1 disk size")
+    parser.add_argument(
+        "--quick", action="store_true", help="4 comparisons, 3 limits and 1 disk size"
+    )
     options = parser.parse_args()
     limits = QUICK_LIMITS_KB if options.quick else LIMITS_KB
     disks = QUICK_DISKS_KB if options.quick else DISKS_KB
@@ -178,7 +182,7 @@ def main() -> None:
     cases: list[Case] = []
     with tempfile.TemporaryDirectory(prefix="prefex-write-failures-") as folder:
         root = Path(folder)
-        ref = _reference(root)
+        ref = _reference(root, 4 if options.quick else 12)
         for command in COMMANDS:
             for number, fault in enumerate(faults):
                 case = _case(command, fault, ref, root / f"{command}-{number}")

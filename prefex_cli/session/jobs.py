@@ -420,6 +420,12 @@ def _write_failed(
         )
     learned = run.answered + writer.learning_records
     planned = settings.protocol.comparisons
+    if learned >= planned:  # only the file's end (its summary and index) did not fit
+        return (
+            f"cannot be written ({exc.reason}); assistance is off and all {planned} answers "
+            "are kept: the session is complete (its file lacks only its index, which prefex "
+            "reads without)"
+        )
     return (
         f"cannot be written ({exc.reason}); assistance is off and what was answered is kept "
         f"({learned} of {planned} comparisons). Once there is room, continue: "

@@ -22,7 +22,7 @@ def _first_and_last_ns(path: Path) -> tuple[int, int] | None:
     return (min(firsts), max(lasts)) if firsts else None
 
 
-def test_no_join_of_a_five_kill_chain_steps_back_in_time(tmp_path: Path) -> None:
+def test_no_join_of_a_six_kill_chain_steps_back_in_time(tmp_path: Path) -> None:
     protocol = tmp_path / "p.yaml"
     protocol.write_text(FAST_PROTOCOL)
     first = tmp_path / "j.mcap"

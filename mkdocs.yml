@@ -37,6 +37,7 @@ nav:
       - Session file: session-format.md
       - Analysis summary: summary-format.md
       - LSL streams: lsl-streams.md
+      - What survives damage and full disks: robustness.md
   - Reference:
       - CLI: reference/cli.md
       - Protocol keys: reference/protocol-keys.md

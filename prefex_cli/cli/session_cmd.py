@@ -12,6 +12,7 @@ from rich.table import Table
 
 from ..errors import UsageError
 from ..log.chain import read_chain
+from ..printable import printable
 from ..records.features import FEATURE_NAMES, FEATURE_UNITS
 from ..session.frontend import NoInput, OperatorInput, SessionObserver
 from ..session.jobs import ValidationOutcome, run_session, run_validation
@@ -289,7 +290,7 @@ def _options(
 def frontend(settings: SessionSettings) -> Iterator[tuple[SessionObserver, OperatorInput]]:
     """The live display and the keyboard for real-time sessions; a progress bar for --fast."""
     if settings.fast and settings.participant.simulated:
-        with FastProgress(console, settings.subject) as progress:
+        with FastProgress(console, printable(settings.subject)) as progress:
             yield progress, NoInput()
         return
     if settings.fast:
@@ -297,11 +298,17 @@ def frontend(settings: SessionSettings) -> Iterator[tuple[SessionObserver, Opera
             "--fast needs a simulated participant (--participant sim:...): a person cannot "
             "answer on the virtual clock"
         )
-    with TerminalKeys() as keys, LiveDisplay(console, settings.subject) as display:
+    with TerminalKeys() as keys, LiveDisplay(console, printable(settings.subject)) as display:
         yield display, keys
 
 
 def _print_resume(plan: ResumePlan) -> None:
+    if plan.lock is not None and plan.lock.stale_pid is not None:
+        console.print(
+            f"Took over the session's lock from prefex process {plan.lock.stale_pid}, which "
+            "is no longer running.",
+            markup=False,
+        )
     for report in plan.salvaged:
         console.print(report.summary(), markup=False)
     salvaged = {report.out_path for report in plan.salvaged}
@@ -312,7 +319,7 @@ def _print_resume(plan: ResumePlan) -> None:
     settings = plan.settings
     segments = "" if len(chain.segments) == 1 else f" ({len(chain.segments)} segments)"
     console.print(
-        f"Resuming {settings.subject}'s session{segments}: {plan.replayed} "
+        f"Resuming {printable(settings.subject)}'s session{segments}: {plan.replayed} "
         f"answer{'' if plan.replayed == 1 else 's'} replayed, "
         f"continuing at comparison {plan.replayed + 1} of {settings.protocol.comparisons} "
         f"on {settings.exo.address}, {'virtual clock' if settings.fast else 'real time'}.",

@@ -50,6 +50,7 @@ from mcap.records import (
 )
 
 from ..errors import SessionFileError
+from ..files import input_problem
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD = struct.Struct("<BQ")  # opcode, body length
@@ -786,7 +787,11 @@ def linear_records(path: str | Path) -> Iterator[Any]:
 
 
 def _open(path: str) -> BinaryIO:
-    """The file, checked to be an MCAP file (SessionFileError naming it, if not)."""
+    """The file, checked to be an MCAP file (SessionFileError naming it, if not); checked to
+    be a regular file before it is opened (a named pipe would wait for a writer)."""
+    problem = input_problem(path)
+    if problem is not None and problem != "no such file" and not problem.startswith("is a dir"):
+        raise SessionFileError(path, problem)
     try:
         handle = open(path, "rb")  # noqa: SIM115 - the caller closes it
         start = handle.read(len(MAGIC))

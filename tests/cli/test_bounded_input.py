@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -70,6 +71,13 @@ def _mutants(folder: Path) -> dict[str, tuple[Path, str]]:
     }
 
 
+_PEAK = (
+    "import resource, subprocess, sys; code = subprocess.run(sys.argv[1:]).returncode; "
+    "print(f'peak_kb={resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss}', end='', "
+    "file=sys.stderr); sys.exit(code)"
+)
+
+
 @pytest.fixture(scope="module")
 def mutants(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, str]]:
     return _mutants(tmp_path_factory.mktemp("mutants"))
@@ -80,20 +88,21 @@ def test_every_mutant_is_one_line_within_2_s_and_200_mb_in_protocol_check(
 ) -> None:
     for name, (path, message) in mutants.items():
         started = time.monotonic()
-        child = subprocess.Popen(
-            [*PREFEX, "protocol", "check", str(path)],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
+        # through a small wrapper, which reports its child's peak memory: Linux keeps a
+        # process's peak across exec, so a child forked from this (large) test process would
+        # report this process's size, not prefex's
+        child = subprocess.run(
+            [sys.executable, "-c", _PEAK, *PREFEX, "protocol", "check", str(path)],
+            capture_output=True,
             text=True,
             cwd=REPO,
+            timeout=60,
         )
-        _, status, usage = os.wait4(child.pid, 0)
         elapsed = time.monotonic() - started
-        assert child.stderr is not None and child.stdout is not None
-        stderr = child.stderr.read()
-        assert os.waitstatus_to_exitcode(status) == 1, name
+        stderr, _, peak = child.stderr.rpartition("peak_kb=")
+        assert child.returncode == 1, name
         assert stderr == f"Error: {path}: {message}\n", name
-        assert usage.ru_maxrss < 200_000, (name, usage.ru_maxrss)  # kB
+        assert int(peak) < 200_000, (name, peak)  # kB
         assert elapsed < 2.0 * 3, (name, elapsed)  # 2 s, with room for a busy machine
 
 

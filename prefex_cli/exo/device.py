@@ -1,17 +1,34 @@
 """The seam between a session and a device: the Exoskeleton and motion-capture interfaces.
 
-Implemented by the simulator (exo/sim) and the network client (exo/link); the session drives
-either through these protocols alone.
+This is the public interface a host plug-in implements (``prefex.exoskeletons``, see
+``exo/plugins.py`` and docs/devices.md). prefex's simulator (exo/sim), its network client
+(exo/link) and the device kit run in-process (exo/hardware) implement it; the session drives
+every device through these methods alone, from one thread.
+
+Timing, as the session uses it: ``set_profile`` and ``set_assistance`` are called at phase
+boundaries (a few times a minute), ``read_telemetry`` about every 20-100 ms, ``link_state`` as
+often. None of them may block for longer than a control period or two (say 5 ms): the device's
+own loop, not the host's calls, keeps the rate. ``safe_stop`` and ``close`` may wait for the
+torque to reach zero (at most the fault ramp, 100 ms).
+
+Safety duties (the device's, whoever implements it): every torque command is within
+``info.torque_limit_nm`` and changes by at most the protocol's ``safety.rate_limit_nm_per_s``;
+a changed profile and assistance on or off are smooth ramps over ``safety.ramp_s`` (never a
+torque step); on a lost link, a fault or ``safe_stop`` the torque reaches exactly zero within
+100 ms and stays there until ``rearm``; the device validates every profile itself.
 """
 
 from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-from ..profiles import TorqueProfile
+from ..profiles import LobeShape, TorqueProfile
 from ..records.telemetry import MocapBlock, TelemetryBlock
+
+if TYPE_CHECKING:
+    from ..protocol import ProtocolSpec, SafetySpec
 
 
 class LinkState(enum.StrEnum):
@@ -25,6 +42,8 @@ class LinkState(enum.StrEnum):
 
 @dataclass(frozen=True)
 class DeviceInfo:
+    """What a device says it is: recorded in the session file (``exo.device``)."""
+
     name: str
     protocol_version: int
     torque_limit_nm: float
@@ -32,34 +51,77 @@ class DeviceInfo:
     telemetry_rates_hz: tuple[float, ...]
 
 
-class Exoskeleton(Protocol):
-    """A hip exoskeleton as a session sees it (SimulatedExo here, the network client there).
+@dataclass(frozen=True)
+class DeviceSpec:
+    """The part of a protocol a device runs: its safety, rate, lobe shape and gait prior.
 
-    The device itself clamps torque to its limit, ramps every change smoothly (a changed profile
-    or assistance switching on or off never steps the torque), and goes to zero on any doubt.
+    ``control_rate_hz`` the controller's rate (Hz), ``stride_time_s`` the phase estimator's
+    prior stride (s), ``mocap_rate_hz`` the simulated motion capture's rate (Hz), ``safety``
+    the torque limit (Nm), rate limit (Nm/s) and ramp (s), ``shape`` the lobe shape (%GC).
+    """
+
+    safety: SafetySpec
+    shape: LobeShape = LobeShape()
+    control_rate_hz: float = 500.0
+    stride_time_s: float = 1.1
+    mocap_rate_hz: float = 100.0
+
+    @classmethod
+    def of(cls, protocol: ProtocolSpec) -> DeviceSpec:
+        return cls(
+            protocol.safety,
+            protocol.shape,
+            float(protocol.control_rate_hz),
+            float(protocol.stride_time_s),
+            float(protocol.mocap_rate_hz),
+        )
+
+
+class Exoskeleton(Protocol):
+    """A hip exoskeleton as a session sees it: implement this to add a device (module doc).
+
+    Legs are ordered (right, left); torque is flexion-positive, in Nm; angles in degrees,
+    flexion positive; phase in %GC from the leg's heel strike. Errors a session shows its
+    operator are ``prefex_cli.errors.DeviceError`` (one line each).
     """
 
     @property
-    def info(self) -> DeviceInfo: ...
+    def info(self) -> DeviceInfo:
+        """What the device is; read once after opening (a session records it). Its torque
+        limit must be at least the protocol's and its control rate the protocol's."""
 
     def set_profile(self, profile: TorqueProfile) -> None:
-        """Make ``profile`` the active one (crossfades if assistance is on)."""
+        """Make ``profile`` the active one. With assistance on, crossfade from the current
+        blend to it over ``safety.ramp_s`` (no torque step); with assistance off it takes effect
+        at once. The device validates it itself (finite features, peak torques within its
+        limit, peak times in [0, 100] %GC, rise times in (0, 100] %GC) and raises DeviceError,
+        leaving the motor as it was, for one it refuses. Returns within a few ms."""
 
     def set_assistance(self, on: bool) -> None:
-        """Ramp assistance on or off."""
+        """Ramp the assistance gain to 1 (on) or 0 (off) over ``safety.ramp_s`` (smoothstep).
+        DeviceError for on while in the safe state (``rearm`` first). Returns at once: the ramp
+        runs on the device."""
 
     def read_telemetry(self) -> TelemetryBlock:
-        """Every sample since the previous read, in order, none dropped."""
+        """Every control tick since the previous read, in order, none dropped or repeated:
+        device time, both hip angles and velocities, the torque commanded and measured (NaN
+        without a sensor), the gait phase and heel strikes, the assistance gain and the active
+        profile's id. Called every 20-100 ms; returns what is buffered without waiting."""
 
-    def link_state(self) -> LinkState: ...
+    def link_state(self) -> LinkState:
+        """OK, LOST (the device is ramping to zero on its own), SAFE (needs ``rearm``) or
+        TAKEN_OVER. Cheap: polled as often as telemetry."""
 
     def rearm(self) -> None:
-        """Leave the safe state after a fault or lost link (assistance stays off)."""
+        """Leave the safe state after a fault or a lost link; assistance stays off until
+        ``set_assistance(True)``. DeviceError if the device cannot re-arm."""
 
     def safe_stop(self) -> None:
-        """Assistance off at once (ramped within the device's bound) and stay off."""
+        """Assistance off at once: torque to exactly zero within 100 ms, and stay off (the safe
+        state) until ``rearm``. Must work whatever state the device is in."""
 
-    def close(self) -> None: ...
+    def close(self) -> None:
+        """Safe stop, then release the device (threads, sockets, the bus). Idempotent."""
 
 
 class Acquisition(Protocol):
@@ -67,3 +129,11 @@ class Acquisition(Protocol):
 
     def read_frames(self) -> MocapBlock:
         """Every frame since the previous read."""
+
+
+@runtime_checkable
+class WithMotionCapture(Protocol):
+    """An exoskeleton that also supplies motion capture (the simulator does)."""
+
+    @property
+    def mocap(self) -> Acquisition: ...

@@ -41,6 +41,7 @@ class ClockKind(enum.StrEnum):
 class ExoKind(enum.StrEnum):
     SIM = "sim"
     TCP = "tcp"
+    PLUGIN = "plugin"  # any other installed exoskeleton plug-in; ``address`` is its spec
 
 
 @frozen
@@ -81,7 +82,8 @@ class Seeds:
 
 @frozen
 class ExoRecord:
-    """The exoskeleton as run: the simulator or a networked device, and what it reported."""
+    """The exoskeleton as run: the simulator, a networked device or a plug-in (``address``
+    its ``--exo`` spec, NAME[:ARG]), and what it reported."""
 
     kind: ExoKind
     address: str | None = None

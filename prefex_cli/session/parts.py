@@ -15,8 +15,8 @@ import numpy as np
 from .. import __version__
 from ..batch import Batch
 from ..clock import Clock, RealClock, VirtualClock
-from ..errors import UsageError
-from ..exo.device import Acquisition, Exoskeleton
+from ..exo.device import Acquisition, Exoskeleton, WithMotionCapture
+from ..exo.plugins import ExoContext, open_exoskeleton
 from ..lsl.clock_map import measure_mapping
 from ..lsl.outlets import LslStreams, StreamsSpec, open_streams
 from ..lsl.publisher import LslPublisher
@@ -67,30 +67,17 @@ class Device:
 
 
 def open_device(settings: SessionSettings, clock: Clock) -> Device:
-    """The simulator (ticking on its own thread in real time) or the networked device."""
-    if settings.exo.simulated:
-        from ..exo.sim.simulated import RealTimeDriver, SimulatedExo
-        from ..exo.sim.walker import WalkerParams
+    """The exoskeleton plug-in ``--exo`` names (exo/plugins.py: ``sim``, ``tcp://``, a lab's),
+    with the simulator's motion capture where the device supplies one."""
+    context = ExoContext(settings.protocol, clock, settings.exo.key_file, settings.exo.walker_seed)
+    exo = open_exoskeleton(settings.exo.address, context)
+    return Device(exo, exo.mocap if isinstance(exo, WithMotionCapture) else None)
 
-        walker = WalkerParams.random(
-            np.random.default_rng([settings.exo.walker_seed, 7]),
-            stride_time_s=settings.protocol.stride_time_s,
-        )
-        exo = SimulatedExo(settings.protocol, clock, walker=walker, seed=settings.exo.walker_seed)
-        if clock.is_virtual:
-            return Device(exo, exo.mocap)
-        driver = RealTimeDriver(exo).start()
-        return Device(exo, exo.mocap, driver.stop)
-    from ..exo.link.auth import load_key
-    from ..exo.link.client import NetworkExo
 
-    if settings.exo.key_file is None:
-        raise UsageError(
-            "--key-file: a networked exoskeleton needs the pre-shared key file "
-            "(make one with `prefex exo keygen --out F`)"
-        )
-    key = load_key(settings.exo.key_file)
-    return Device(NetworkExo(settings.exo.address, key, settings.protocol, clock))
+def exo_kind(settings: SessionSettings) -> ExoKind:
+    """How the session file names the kind of device (sim, tcp or another plug-in)."""
+    plugin = settings.exo.plugin
+    return ExoKind.SIM if plugin == "sim" else ExoKind.TCP if plugin == "tcp" else ExoKind.PLUGIN
 
 
 def open_lsl(
@@ -193,7 +180,7 @@ def session_metadata(
         profiles=profiles,
         seeds=seeds,
         exo=ExoRecord(
-            ExoKind.SIM if settings.exo.simulated else ExoKind.TCP,
+            exo_kind(settings),
             None if settings.exo.simulated else settings.exo.address,
             asdict(exo.info),
             None if settings.exo.key_file is None else str(settings.exo.key_file),

@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..errors import SessionFileError, UsageError
+from ..exo.plugins import split_spec
 from ..failpoints import failpoint
 from ..log.chain import SEGMENT_GAP_NS, SessionChain, find_segments, read_chain
 from ..log.reader import read_session
@@ -230,9 +231,8 @@ def _exo(chain: SessionChain, options: SessionOptions, strict: bool) -> ExoSetti
     recorded = chain.segments[-1].metadata.exo  # the address the device was last reached at
     walker_seed = chain.metadata.seeds.walker or 0
     address = "sim" if recorded.kind is ExoKind.SIM else (recorded.address or "")
-    kind_changes = options.exo is not None and (options.exo == "sim") != (
-        recorded.kind is ExoKind.SIM
-    )
+    # the same plug-in may be reached elsewhere (another tcp:// address), never another one
+    kind_changes = options.exo is not None and split_spec(options.exo)[0] != split_spec(address)[0]
     if strict and kind_changes:
         raise UsageError(
             f"--exo {options.exo} contradicts the session's exoskeleton "

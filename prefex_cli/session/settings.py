@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import UsageError
+from ..exo.plugins import known_exoskeleton, split_spec
 from ..protocol import ProtocolSpec
 from ..records.features import FEATURE_NAMES
 
@@ -24,15 +25,20 @@ class ParticipantKind(enum.StrEnum):
 
 @dataclass(frozen=True)
 class ExoSettings:
-    """``address`` "sim" for the built-in simulator, or "tcp://HOST:PORT"."""
+    """``address`` the ``--exo`` spec: "sim" (the built-in simulator), "tcp://HOST:PORT" or
+    an installed plug-in's ``NAME[:ARG]`` (exo/plugins.py)."""
 
     address: str = "sim"
     key_file: Path | None = None
     walker_seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.address != "sim" and not self.address.startswith("tcp://"):
-            raise UsageError(f"--exo: expected sim or tcp://HOST:PORT, got {self.address!r}")
+        known_exoskeleton(self.address)
+
+    @property
+    def plugin(self) -> str:
+        """The plug-in's name: "sim", "tcp", "hardware" or a lab's."""
+        return split_spec(self.address)[0]
 
     @property
     def simulated(self) -> bool:
@@ -75,7 +81,7 @@ class SessionSettings:
     lsl_wait_s: float = 60.0  # how long to wait for a recorder before the session starts
 
     def __post_init__(self) -> None:
-        if self.fast and not self.exo.simulated:
+        if self.fast and self.exo.plugin == "tcp":
             raise UsageError(
                 "--fast runs on the virtual clock, which only the simulator has; "
                 "drop --fast to drive a device in real time"

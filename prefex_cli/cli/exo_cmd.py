@@ -1,4 +1,5 @@
-"""``prefex exo serve|keygen``: the reference device server and the pre-shared key."""
+"""``prefex exo serve|keygen|list``: the reference device server (on the simulator or a hardware
+backend), the pre-shared key, and the installed device plug-ins."""
 
 from __future__ import annotations
 
@@ -40,14 +41,27 @@ def serve(
         "-p",
         help="Protocol whose safety, rate and lobe shape the device runs (default: the paper's).",
     ),
+    hardware: str | None = typer.Option(
+        None,
+        "--hardware",
+        help="Run the device kit on a hardware backend, NAME[:CONFIG] (prefex exo list), "
+        "in place of the simulator: e.g. opensourceleg:legs.yaml, or walker.",
+    ),
 ) -> None:
-    """Serve the simulated exoskeleton over the wire protocol, in real time, until Ctrl-C.
+    """Serve the exoskeleton over the wire protocol, in real time, until Ctrl-C: the
+    simulator, or with --hardware the device kit on the exoskeleton's own motors.
 
-    Prints `listening on tcp://HOST:PORT`, then logs connections and faults to stderr.
+    Prints `listening on tcp://HOST:PORT`, then logs connections and faults to stderr; with
+    --hardware, the control loop's lateness when it stops.
     """
 
     with as_command():
+        from ..clock import RealClock
+        from ..exo.device import DeviceSpec
+        from ..exo.hardware.backend import HardwareContext
+        from ..exo.hardware.kit import HardwareExo, lateness_summary
         from ..exo.link.auth import load_key
+        from ..exo.plugins import open_hardware_backend
         from ..exo.server.server import DeviceServer, ServerConfig, serve_until_interrupted
 
         spec = protocol_option(protocol)
@@ -56,24 +70,44 @@ def serve(
         def log(line: str) -> None:
             err_console.print(line, markup=False, soft_wrap=True)
 
+        kit: HardwareExo | None = None
+        if hardware is not None:
+            clock = RealClock()
+            device = DeviceSpec.of(spec)
+            backend = open_hardware_backend(hardware, HardwareContext(device, clock, walker_seed))
+            try:
+                kit = HardwareExo(device, clock, backend).start()
+            except BaseException:
+                backend.close()
+                raise
         try:
             server = DeviceServer(
-                spec, key, ServerConfig(host=host, port=port), walker_seed=walker_seed, log=log
+                spec,
+                key,
+                ServerConfig(host=host, port=port),
+                walker_seed=walker_seed,
+                log=log,
+                hardware=kit,
             ).start()
         except OSError as exc:
             from ..errors import UsageError
 
+            if kit is not None:
+                kit.close()
             raise UsageError(f"cannot listen on {host}:{port} ({exc.strerror or exc})") from None
         typer.echo(f"listening on {server.address}")
         source = "--protocol" if protocol is not None else "the default; --protocol changes it"
+        what = f"walker seed {walker_seed}" if kit is None else f"hardware {hardware}"
         log(
-            f"device {server.config.device_name!r}: its limits and lobe shape come from protocol "
+            f"device {server.device.name!r}: its limits and lobe shape come from protocol "
             f"{spec.name!r} ({source}): torque limit {spec.safety.torque_limit_nm:g} Nm, "
             f"{spec.control_rate_hz:g} Hz; a host whose protocol needs more torque, another rate "
-            f"or another lobe shape is refused when it connects; walker seed {walker_seed}; "
+            f"or another lobe shape is refused when it connects; {what}; "
             "Ctrl-C stops"
         )
         serve_until_interrupted(server)
+        if kit is not None:
+            log(lateness_summary(kit))
 
 
 @exo_app.command("keygen")
@@ -92,3 +126,21 @@ def keygen(
 
         path = write_key_file(out)
         console.print(f"Wrote a new key to {path} (mode 0600)", markup=False)
+
+
+@exo_app.command("list")
+def list_plugins() -> None:
+    """Show the installed device plug-ins: exoskeletons (--exo NAME[:ARG]) and hardware
+    backends (prefex exo serve --hardware NAME[:CONFIG]), with what registers each."""
+
+    with as_command():
+        from ..exo.plugins import EXOSKELETON_GROUP, HARDWARE_GROUP, installed
+
+        for group, title in (
+            (EXOSKELETON_GROUP, "exoskeletons (--exo NAME[:ARG])"),
+            (HARDWARE_GROUP, "hardware backends (prefex exo serve --hardware NAME[:CONFIG])"),
+        ):
+            console.print(f"{group}: {title}", markup=False)
+            for info in installed(group):
+                source = info.distribution or "unknown distribution"
+                console.print(f"  {info.name:<16} {info.target}  ({source})", markup=False)

@@ -23,8 +23,9 @@ from .keys import TerminalKeys
 from .live import FastProgress, LiveDisplay, preferred_because
 
 EXO_HELP = (
-    "sim (the built-in simulator) or tcp://HOST:PORT (a device running the prefex wire "
-    "protocol). [default: sim]"
+    "sim (the built-in simulator), tcp://HOST:PORT (a device running the prefex wire "
+    "protocol), hardware:BACKEND[:CONFIG] (the device kit in this process) or an installed "
+    "plug-in's NAME[:ARG] (prefex exo list). [default: sim]"
 )
 LSL_HELP = (
     "Publish every event and the telemetry on Lab Streaming Layer (prefex-markers, "
@@ -140,7 +141,9 @@ def validate(
         None, "--subject", help="Subject id. [default: the session's]"
     ),
     exo: str | None = typer.Option(
-        None, "--exo", help="sim or tcp://HOST:PORT. [default: the session's device]"
+        None,
+        "--exo",
+        help="sim, tcp://HOST:PORT or a plug-in's NAME[:ARG]. [default: the session's device]",
     ),
     key_file: Path | None = typer.Option(
         None, "--key-file", help="Pre-shared key of the device. [default: the session's]"

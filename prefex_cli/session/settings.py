@@ -83,7 +83,7 @@ class SessionSettings:
     def __post_init__(self) -> None:
         if self.fast and self.exo.plugin == "tcp":
             raise UsageError(
-                "--fast runs on the virtual clock, which only the simulator has; "
+                "--fast runs on the virtual clock, which a networked device does not have; "
                 "drop --fast to drive a device in real time"
             )
         if self.lsl and self.fast:

@@ -100,12 +100,13 @@ def test_fast_session_and_validation(tmp_path: Path, demo_protocol_path: Path) -
         ),
         (
             ["--exo", "udp://x", "--participant", "sim:linear"],
-            "--exo: expected sim or tcp://HOST:PORT, got 'udp://x'",
+            "--exo udp: no plug-in named 'udp' is installed in prefex.exoskeletons (installed: "
+            "hardware, sim, tcp; `prefex exo list` shows them)",
         ),
         (
             ["--exo", "tcp://127.0.0.1:9", "--fast", "--participant", "sim:linear"],
-            "--fast runs on the virtual clock, which only the simulator has; drop --fast to "
-            "drive a device in real time",
+            "--fast runs on the virtual clock, which a networked device does not have; drop "
+            "--fast to drive a device in real time",
         ),
     ],
 )

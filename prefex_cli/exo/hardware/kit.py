@@ -92,8 +92,7 @@ class HardwareExo:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._switch_interval_s = sys.getswitchinterval()
-        backend.start()
-        self.controller.fault_stop(0.0)  # power on in the safe state, as the reference device
+        backend.start()  # assistance off and no profile: zero torque until a session asks
         self._next_tick = max(0, math.ceil(clock.now_s() * self.rate_hz - 1e-9))
 
     # --- the loop ----------------------------------------------------------------------------
@@ -266,3 +265,19 @@ class HardwareExo:
                 self.backend.safe_stop()
             finally:
                 self.backend.close()
+
+
+def lateness_summary(kit: HardwareExo) -> str:
+    """One line: ticks run, lateness p50 / p99 / max (ms), stalls, the backend's failure."""
+    values = kit.lateness.values() if kit.lateness is not None else np.zeros(0)
+    count = kit.lateness.count if kit.lateness is not None else 0
+    if not len(values):
+        text = f"control loop at {kit.rate_hz:g} Hz: no ticks on the wall clock"
+    else:
+        p50, p99 = np.percentile(values, [50, 99]) * 1000.0
+        text = (
+            f"control loop at {kit.rate_hz:g} Hz: {count} ticks, lateness p50 {p50:.3f} ms, "
+            f"p99 {p99:.3f} ms, max {float(values.max()) * 1000.0:.3f} ms"
+            f" (of the last {len(values)}); {kit.stalls} stalls"
+        )
+    return text + (f"; backend failed: {kit.failure}" if kit.failure else "")

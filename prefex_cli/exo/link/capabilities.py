@@ -14,6 +14,7 @@ import math
 from ...errors import DeviceError
 from ...profiles import Smoothing
 from ...protocol import ProtocolSpec
+from ..device import DeviceSpec
 from .messages import DeviceHello, SmoothingCode
 from .wire import MAX_PAYLOAD_BYTES
 
@@ -25,9 +26,10 @@ _SMOOTHING_CODES = {Smoothing.C1: SmoothingCode.C1, Smoothing.C2: SmoothingCode.
 
 
 def device_hello(
-    protocol: ProtocolSpec, device_name: str, nonce: bytes, device_time_s: float
+    protocol: ProtocolSpec | DeviceSpec, device_name: str, nonce: bytes, device_time_s: float
 ) -> DeviceHello:
-    """The DEVICE_HELLO of a device running ``protocol``'s safety, rate and shape."""
+    """The DEVICE_HELLO of a device running ``protocol``'s safety, rate and shape (a
+    DeviceSpec is enough)."""
     return DeviceHello(
         nonce=nonce,
         device_name=device_name,

@@ -1,6 +1,8 @@
 """The reference device's behaviour behind the wire: commands, watchdog, faults, telemetry.
 
-A SimulatedExo (walker, sensors, phase estimator and the one Controller) in real time, with the
+A SimulatedExo (walker, sensors, phase estimator and the one Controller) in real time, or the
+device kit over a hardware backend (``hardware``: exo/hardware/kit.py, the same Controller and
+estimator around the backend's physical I/O), with the
 device-side rules of docs/wire-protocol.md, section 7: the device powers on SAFE; it validates
 every profile itself (TorqueProfile's checks, then Controller.validate_profile: finite, within
 its own limits; a refused profile leaves the motor unchanged); ASSIST on is refused while SAFE;
@@ -24,6 +26,8 @@ from ...errors import PrefexError
 from ...profiles import TorqueProfile
 from ...protocol import ProtocolSpec
 from ...records.telemetry import TelemetryBlock
+from ..device import DeviceSpec
+from ..hardware.kit import HardwareExo
 from ..link.capabilities import device_hello
 from ..link.messages import (
     HEEL_STRIKE_LEFT,
@@ -68,15 +72,21 @@ class ReferenceDevice:
         name: str = "prefex reference eWalk",
         heartbeat_timeout_s: float = 0.3,
         history_s: float = 20.0,
+        hardware: HardwareExo | None = None,
     ) -> None:
-        walker = WalkerParams.random(
-            np.random.default_rng([walker_seed, 7]), stride_time_s=protocol.stride_time_s
-        )
         self.protocol = protocol
+        self.device_spec = DeviceSpec.of(protocol)
         self.clock = clock
         self.name = name
         self.heartbeat_timeout_s = heartbeat_timeout_s
-        self.exo = SimulatedExo(protocol, clock, walker=walker, seed=walker_seed)
+        self.exo: SimulatedExo | HardwareExo
+        if hardware is not None:  # prefex exo serve --hardware: the kit over a backend
+            self.exo = hardware
+        else:
+            walker = WalkerParams.random(
+                np.random.default_rng([walker_seed, 7]), stride_time_s=protocol.stride_time_s
+            )
+            self.exo = SimulatedExo(protocol, clock, walker=walker, seed=walker_seed)
         self.lock = self.exo.lock
         self.faults: list[FaultRecord] = []
         self.last_heartbeat_s = -math.inf
@@ -94,7 +104,7 @@ class ReferenceDevice:
             return DeviceState.SAFE if safe else DeviceState.ARMED
 
     def hello(self, nonce: bytes) -> DeviceHello:
-        return device_hello(self.protocol, self.name, nonce, self.clock.now_s())
+        return device_hello(self.device_spec, self.name, nonce, self.clock.now_s())
 
     def state_report(self, reason: StateReason | None = None) -> State:
         with self.lock:

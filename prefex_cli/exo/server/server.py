@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from ...clock import Clock, RealClock
 from ...errors import AuthenticationError, LinkLost
 from ...protocol import ProtocolSpec
+from ..hardware.kit import HardwareExo
 from ..link.channel import Channel
 from ..link.device_handshake import DeviceHandshake
 from ..link.messages import (
@@ -140,13 +141,20 @@ class DeviceServer:
         walker_seed: int = 0,
         clock: Clock | None = None,
         log: Log | None = None,
+        hardware: HardwareExo | None = None,
     ) -> None:
         self.config = config
-        self.clock = clock if clock is not None else RealClock()
+        self.clock = hardware.clock if hardware is not None else clock or RealClock()
         self._key = key
         self._log_sink = log
+        self.hardware = hardware
         self.device = ReferenceDevice(
-            protocol, self.clock, walker_seed, config.device_name, config.heartbeat_timeout_s
+            protocol,
+            self.clock,
+            walker_seed,
+            hardware.backend.name if hardware is not None else config.device_name,
+            config.heartbeat_timeout_s,
+            hardware=hardware,
         )
         self._lock = threading.Lock()
         self._session: _Session | None = None
@@ -204,6 +212,8 @@ class DeviceServer:
             thread.join(timeout=2.0)
         if self._listener is not None:
             self._listener.close()
+        if self.hardware is not None:
+            self.hardware.close()
 
     def __enter__(self) -> DeviceServer:
         return self.start()

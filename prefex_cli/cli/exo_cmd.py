@@ -98,14 +98,17 @@ def serve(
         typer.echo(f"listening on {server.address}")
         source = "--protocol" if protocol is not None else "the default; --protocol changes it"
         what = f"walker seed {walker_seed}" if kit is None else f"hardware {hardware}"
-        log(
-            f"device {server.device.name!r}: its limits and lobe shape come from protocol "
-            f"{spec.name!r} ({source}): torque limit {spec.safety.torque_limit_nm:g} Nm, "
-            f"{spec.control_rate_hz:g} Hz; a host whose protocol needs more torque, another rate "
-            f"or another lobe shape is refused when it connects; {what}; "
-            "Ctrl-C stops"
-        )
-        serve_until_interrupted(server)
+        try:  # a Ctrl-C from here on stops the server the same way
+            log(
+                f"device {server.device.name!r}: its limits and lobe shape come from protocol "
+                f"{spec.name!r} ({source}): torque limit {spec.safety.torque_limit_nm:g} Nm, "
+                f"{spec.control_rate_hz:g} Hz; a host whose protocol needs more torque, another "
+                f"rate or another lobe shape is refused when it connects; {what}; "
+                "Ctrl-C stops"
+            )
+            serve_until_interrupted(server)
+        except KeyboardInterrupt:
+            server.stop()
         if kit is not None:
             log(lateness_summary(kit))
 

@@ -30,7 +30,7 @@ from prefex_cli.exo.device import DeviceSpec
 from prefex_cli.exo.hardware.backend import HardwareContext, HipReading
 from prefex_cli.exo.hardware.kit import HardwareExo
 from prefex_cli.exo.hardware.walker_backend import WalkerBackend
-from prefex_cli.exo.link.messages import Assist, SetProfile, StateReason
+from prefex_cli.exo.link.messages import Assist, Message, SetProfile, StateReason
 from prefex_cli.exo.server.server import DeviceServer, ServerConfig
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
@@ -112,7 +112,7 @@ def run(hold_s: float) -> dict[str, Any]:
     host.arm(STRONG)
     drain = threading.Thread(target=_drain, args=(host, stop), daemon=True)
     drain.start()
-    steps = [
+    steps: list[tuple[float, Message]] = [
         (0.4, SetProfile(OTHER.id, OTHER.features)),
         (0.6, Assist(False)),
         (0.7, Assist(True)),

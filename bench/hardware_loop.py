@@ -112,14 +112,14 @@ def run(hold_s: float) -> dict[str, Any]:
     host.arm(STRONG)
     drain = threading.Thread(target=_drain, args=(host, stop), daemon=True)
     drain.start()
-    steps: list[tuple[float, Message]] = [
+    commands: list[tuple[float, Message]] = [
         (0.4, SetProfile(OTHER.id, OTHER.features)),
         (0.6, Assist(False)),
         (0.7, Assist(True)),
         (0.8, SetProfile(STRONG.id, STRONG.features)),
     ]
     start = time.monotonic()
-    for fraction, message in steps:
+    for fraction, message in commands:
         time.sleep(max(0.0, start + fraction * hold_s - time.monotonic()))
         host.send(message)
     time.sleep(max(0.0, start + hold_s - time.monotonic()))

@@ -139,7 +139,7 @@ class FeatureSpace:
 
 @dataclass(frozen=True)
 class LobeShape:
-    """The parameters the paper leaves open (method.md section 1, OPEN), in %GC."""
+    """The lobe parameters the paper leaves open, in %GC (docs/devices.md, "The lobe shape")."""
 
     extension_fall_pct: float = 20.0
     flexion_fall_pct: float = 15.0

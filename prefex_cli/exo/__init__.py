@@ -1,9 +1,12 @@
 """Everything on the device side of the link, and the interface a session drives it by.
 
-``device.py``: the Exoskeleton and Acquisition interfaces. ``sim/``: the simulated person and
-device (walker, gait-phase estimation, the 500 Hz controller). ``link/``: the wire protocol and
-the host's network client. ``server/``: the reference device, the simulator behind the wire
-protocol (``prefex exo serve``).
+``device.py``: the Exoskeleton and Acquisition interfaces (public: what a plug-in implements).
+``plugins.py``: the entry-point groups ``prefex.exoskeletons`` and ``prefex.hardware``;
+``builtin.py``: prefex's own sim, tcp and hardware plug-ins. ``sim/``: the simulated person and
+device (walker, gait-phase estimation, the 500 Hz controller). ``hardware/``: the device kit
+around a hardware backend's physical I/O. ``link/``: the wire protocol and the host's network
+client. ``server/``: the reference device, the simulator or the kit behind the wire protocol
+(``prefex exo serve [--hardware]``).
 
 May import: the ground floor and the domain (profiles, protocol). Never session/, log/,
 learning/ or analysis/.

@@ -6,19 +6,22 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from bench.hardware_loop import run as run_hardware_loop
-from prefex_cli.clock import VirtualClock
+from prefex_cli.clock import RealClock, VirtualClock
 from prefex_cli.errors import DeviceError, UsageError
 from prefex_cli.exo.device import DeviceSpec, LinkState
 from prefex_cli.exo.hardware.backend import HardwareContext, HipReading
 from prefex_cli.exo.hardware.kit import HardwareExo
 from prefex_cli.exo.hardware.walker_backend import WalkerBackend
 from prefex_cli.exo.link.auth import write_key_file
+from prefex_cli.exo.link.messages import DeviceState, State, StateReason
+from prefex_cli.exo.server.server import DeviceServer
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
 from tests.support.device_examples import (
@@ -26,6 +29,7 @@ from tests.support.device_examples import (
     example_environment,
     registered,
 )
+from tests.support.link_harness import KEY, RawHost
 
 SPEC = DeviceSpec.of(ProtocolSpec())
 STRONG = TorqueProfile((12.0, 12.0, 15.0, 12.0, 58.0, 15.0), id=4)
@@ -142,3 +146,36 @@ def test_exo_serve_hardware_runs_a_plugin_backend_and_reports_lateness(tmp_path:
     summary = stderr.strip().splitlines()[-1]
     assert summary.startswith("control loop at 500 Hz: "), stderr
     assert "lateness p50 " in summary and "; 0 stalls" in summary
+
+
+def test_a_failing_backend_behind_the_server_tells_the_host() -> None:
+    clock = RealClock()
+    backend = Recording(HardwareContext(SPEC, clock, 2), fail_after_s=clock.now_s() + 1.0)
+    hardware = HardwareExo(SPEC, clock, backend).start()
+    lines: list[str] = []
+    server = DeviceServer(ProtocolSpec(), KEY, hardware=hardware, log=lines.append).start()
+    host = RawHost(server.port)
+    try:
+        host.arm(STRONG)
+        deadline = time.monotonic() + 20.0
+        state = None
+        while time.monotonic() < deadline:
+            received = host.channel.receive(0.1)
+            message = received[1] if received is not None else None
+            if isinstance(message, State) and message.state is DeviceState.SAFE:
+                state = message
+                break
+        assert state is not None and state.reason is StateReason.DEVICE_FAULT
+        fault = server.device.faults[-1]
+        assert fault.detail == "hardware backend 'recording motors' failed (OSError: bus gone)"
+        assert any(
+            line.endswith(
+                "fault: hardware backend 'recording motors' failed (OSError: bus gone); "
+                "torque ramped to zero, safe state"
+            )
+            for line in lines
+        )
+        assert backend.stopped
+    finally:
+        host.close()
+        server.stop()

@@ -88,6 +88,7 @@ class HardwareExo:
         self.lateness: LatenessRecord | None = None if clock.is_virtual else LatenessRecord()
         self.failure: str | None = None  # the backend's fault, once it failed
         self.stalls = 0
+        self._faults: list[str] = []  # faults the kit raised itself, for take_fault()
         self._closed = False
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -122,6 +123,9 @@ class HardwareExo:
                 if late_s > self.stall_limit_s and self.controller.state is ControllerState.ACTIVE:
                     self.stalls += 1
                     self.controller.fault_stop(nominal_s)
+                    self._faults.append(
+                        f"control loop stalled: a tick started {late_s * 1000:.0f} ms late"
+                    )
                 self._ticks(self._next_tick, self._next_tick + 1)
 
     def advance_to(self, t_s: float) -> int:
@@ -180,10 +184,17 @@ class HardwareExo:
     def _fail(self, detail: str, at_s: float) -> None:
         self.failure = detail
         self.controller.fault_stop(at_s)
+        self._faults.append(f"hardware backend {self.backend.name!r} failed ({detail})")
         with contextlib.suppress(Exception):
             self.backend.command(np.zeros(2))
         with contextlib.suppress(Exception):
             self.backend.safe_stop()
+
+    def take_fault(self) -> str | None:
+        """The oldest fault the kit raised on its own (a failed backend, a stalled loop) not
+        yet taken, or None: the server reports each to the host."""
+        with self.lock:
+            return self._faults.pop(0) if self._faults else None
 
     def _catch_up(self) -> float:
         if self._closed:

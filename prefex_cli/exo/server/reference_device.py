@@ -199,6 +199,20 @@ class ReferenceDevice:
             self.faults.append(FaultRecord(self.clock.now_s(), reason, detail))
             return True
 
+    def hardware_fault(self) -> FaultRecord | None:
+        """A fault the device kit raised on its own since the last call (a failed backend, a
+        stalled loop: the motor is already ramping to zero), recorded as DEVICE_FAULT."""
+        if not isinstance(self.exo, HardwareExo):
+            return None
+        detail = self.exo.take_fault()
+        if detail is None:
+            return None
+        with self.lock:
+            self._reason = StateReason.DEVICE_FAULT
+            record = FaultRecord(self.clock.now_s(), StateReason.DEVICE_FAULT, detail)
+            self.faults.append(record)
+            return record
+
     def telemetry(self) -> NDArray[np.void]:
         """Every tick since the previous call, as wire samples (kept in the history too)."""
         with self.lock:

@@ -350,6 +350,11 @@ class DeviceServer:
                 "zero, safe state"
             )
             session.send(self.device.state_report())
+        fault = self.device.hardware_fault()
+        if fault is not None:
+            self._log(f"fault: {fault.detail}; torque ramped to zero, safe state")
+            if session is not None:
+                session.send(self.device.state_report())
         if session is None or not len(samples):
             return
         for start in range(0, len(samples), MAX_BATCH_SAMPLES):

@@ -44,7 +44,8 @@ def sparkline(values: np.ndarray, low: float, high: float) -> str:
     if values.size == 0:
         return ""
     scaled = np.clip((values - low) / max(high - low, 1e-9), 0.0, 1.0)
-    return "".join(_BARS[round(v * (len(_BARS) - 1))] for v in scaled)
+    # a sample a device could not measure (NaN) is a gap, never a crash of the screen
+    return "".join(" " if v != v else _BARS[round(v * (len(_BARS) - 1))] for v in scaled)
 
 
 def clock_text(seconds: float) -> str:

@@ -104,9 +104,11 @@ class Exoskeleton(Protocol):
 
     def read_telemetry(self) -> TelemetryBlock:
         """Every control tick since the previous read, in order, none dropped or repeated:
-        device time, both hip angles and velocities, the torque commanded and measured (NaN
-        without a sensor), the gait phase and heel strikes, the assistance gain and the active
-        profile's id. Called every 20-100 ms; returns what is buffered without waiting."""
+        device time, both hip angles and velocities, the torque commanded and measured (the
+        commanded torque where there is no sensor: joint power, the power participant and the
+        analysis use it; never NaN), the gait phase and heel strikes, the assistance gain and
+        the active profile's id. Called every 20-100 ms; returns what is buffered without
+        waiting."""
 
     def link_state(self) -> LinkState:
         """OK, LOST (the device is ramping to zero on its own), SAFE (needs ``rearm``) or

@@ -117,7 +117,8 @@ def test_offline_library_path_feeds_the_walker_and_keeps_the_limit(
     np.testing.assert_allclose(left[-len(telemetry) :], -telemetry.torque_command_nm[:, 1])
     assert 11.0 < np.abs(telemetry.torque_command_nm).max() <= 12.0
     exo.close()
-    assert np.isnan(telemetry.torque_measured_nm).all()  # torque_sensor: false
+    # torque_sensor: false: the command stands in for the measurement
+    np.testing.assert_array_equal(telemetry.torque_measured_nm, telemetry.torque_command_nm)
 
 
 def test_session_kill_resume_and_validation_through_opensourceleg(tmp_path: Path) -> None:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from prefex_cli.errors import DeviceError
 from prefex_cli.exo.device import DeviceInfo, LinkState
 from prefex_cli.exo.plugins import ExoContext
@@ -43,7 +41,7 @@ class ExampleExo:
             hip_angle_deg=s["hip_deg"],
             hip_velocity_deg_s=s["hip_vel_deg_s"],
             torque_command_nm=s["torque_nm"],
-            torque_measured_nm=np.full_like(s["torque_nm"], np.nan),  # no torque sensor
+            torque_measured_nm=s["torque_nm"],  # no torque sensor: the command stands in
             phase_pct=s["phase_pct"],
             heel_strike=s["heel_strike"],
             assistance=s["gain"],

@@ -7,7 +7,9 @@ a 2 ms budget for the whole tick, so ``read`` and ``command`` should each take w
 0.5 ms):
 
     start()            once, before the first tick: connect, home, zero torque
-    read(time_s)       both hip angles now (and the measured torque where there is a sensor)
+    read(time_s)       both hip angles now (and the measured torque where there is a sensor;
+                       NaN without one: the kit's telemetry then reports the commanded torque
+                       as measured, so the session's joint power and the analysis still work)
     command(torque)    one joint torque per motor, already limited and ramped by the kit
     safe_stop()        motors passive (zero current) now; must work in any state
     close()            release the bus, the port, the threads

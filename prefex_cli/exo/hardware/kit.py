@@ -3,6 +3,7 @@
 Every control tick i (nominal time t_i = i / control_rate_hz) the loop does, in this order:
 
     reading  = backend.read(t_i)                 both hip angles (deg), measured torque or NaN
+                                                 (no sensor: telemetry then reports the command)
     velocity = 2nd-order Butterworth (20 Hz) of the angle's difference quotient
     phase, heel strike = PhaseEstimator(angle)   the simulator's estimator (exo/sim/phase.py)
     torque   = Controller.command(t_i, phase)    lobes, crossfades, gain ramps, torque limit,
@@ -167,6 +168,8 @@ class HardwareExo:
             return
         if self.lateness is not None:
             self.lateness.record(self.clock.now_s() - times)
+        # no torque sensor (NaN): the command stands in, so joint power can still be computed
+        measured = np.where(np.isnan(measured), command.torque_nm, measured)
         self._telemetry.append(
             TelemetryBlock(
                 time_s=times,

@@ -19,7 +19,7 @@ The YAML names each leg's actuator; every key but ``actuator`` has a default::
         encoder: actuator         # actuator: its output position; walker: simulated (offline)
         offset_deg: 0.0           # encoder reading (deg, after direction) at hip neutral
         torque_sensor: false      # true: measured torque = direction * gear_ratio *
-                                  #       motor_torque; false: NaN in telemetry
+                                  #       motor_torque; false: telemetry reports the command
       left: {...}
 
 Per tick, per leg: ``actuator.update()``, angle = direction * degrees(output_position) -

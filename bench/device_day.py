@@ -131,6 +131,9 @@ def served(
         server.send_signal(signal.SIGINT)
         _, stderr = server.communicate(timeout=30)
     figures["loop"] = stderr.strip().splitlines()[-1]
+    # one per session, resume and validation; more: the host reconnected after a lost link
+    figures["host_connections"] = stderr.count("] authenticated ")
+    figures["faults"] = [line for line in stderr.splitlines() if "fault:" in line]
     return figures
 
 
@@ -180,6 +183,10 @@ def main() -> None:
         )
         if "loop" in figures:
             print(f"  {'':<22} {figures['loop']}")
+            print(
+                f"  {'':<22} host connections {figures['host_connections']} (3: none lost), "
+                f"faults logged {len(figures['faults'])}"
+            )
     print(json.dumps(results))
 
 

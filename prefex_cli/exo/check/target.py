@@ -2,18 +2,16 @@
 is interpreted.
 
 ``tcp://HOST:PORT`` is a device speaking the wire protocol (its key from ``--key-file``),
-checked over the network. ``sim`` is prefex's simulated exoskeleton in this process, driven
-through the ``Exoskeleton`` interface as a session drives it: the route of any in-process
-device (a host plug-in is one more branch here, returning its ``Exoskeleton``), where the items
-of the wire itself (key, heartbeats, reconnection) do not apply.
+checked over the network. Any other TARGET is an exoskeleton plug-in (``sim``, ``hardware:
+BACKEND[:CONFIG]``, a lab's ``NAME[:ARG]``: exo/plugins.py), opened as ``--exo`` opens it for a
+session and driven through the ``Exoskeleton`` interface in this process, where the items of
+the wire itself (key, heartbeats, reconnection) do not apply.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-
-import numpy as np
 
 from ...clock import RealClock
 from ...errors import UsageError
@@ -49,9 +47,14 @@ def open_target(
                 "--key-file: checking a networked device needs its pre-shared key file"
             )
         return CheckTarget(target, address=target, key=key)
-    if target == "sim":
-        return in_process("sim", _simulated(protocol, walker_seed))
-    raise UsageError(f"TARGET: expected tcp://HOST:PORT or sim, got {target!r}")
+    from ..plugins import ExoContext, open_exoskeleton
+
+    context = ExoContext(protocol, RealClock(), None, walker_seed)
+    try:
+        exoskeleton = open_exoskeleton(target, context)
+    except UsageError as exc:  # the registry names the spec as --exo gives it; here: TARGET
+        raise UsageError(f"TARGET {str(exc).removeprefix('--exo ')}") from None
+    return in_process(target, (exoskeleton, lambda: None))
 
 
 def in_process(name: str, opened: tuple[Exoskeleton, Callable[[], None]]) -> CheckTarget:
@@ -65,16 +68,3 @@ def in_process(name: str, opened: tuple[Exoskeleton, Callable[[], None]]) -> Che
             release()
 
     return CheckTarget(name, exoskeleton=exo, close=close)
-
-
-def _simulated(protocol: ProtocolSpec, walker_seed: int) -> tuple[Exoskeleton, Callable[[], None]]:
-    """The simulator ticking in real time, as ``--exo sim`` opens it for a session."""
-    from ..sim.simulated import RealTimeDriver, SimulatedExo
-    from ..sim.walker import WalkerParams
-
-    walker = WalkerParams.random(
-        np.random.default_rng([walker_seed, 7]), stride_time_s=protocol.stride_time_s
-    )
-    exo = SimulatedExo(protocol, RealClock(), walker=walker, seed=walker_seed)
-    driver = RealTimeDriver(exo).start()
-    return exo, driver.stop

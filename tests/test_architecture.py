@@ -30,7 +30,8 @@ ALLOWED: dict[str, set[str]] = {
     "participants": DOMAIN - {"learning"},
     "log": DOMAIN - {"learning"},
     "lsl": DOMAIN | {"log"},
-    "session": DOMAIN | {"exo", "participants", "log", "lsl"},
+    "live": DOMAIN | {"log"},
+    "session": DOMAIN | {"exo", "participants", "log", "lsl", "live"},
     "simulate": DOMAIN | {"participants"},
     "sweep": DOMAIN | {"participants", "simulate", "analysis"},  # analysis/render: the report
     "demo": DOMAIN | {"session", "log", "participants", "exo"},

@@ -307,6 +307,7 @@ class FastProgress(NullObserver):
         self._subject = subject
         self._task = self._progress.add_task(f"{subject}: starting", total=None)
         self._done: set[tuple[int, int]] = set()
+        self._started = False
 
     def __enter__(self) -> FastProgress:
         self._progress.__enter__()
@@ -315,7 +316,12 @@ class FastProgress(NullObserver):
     def __exit__(self, *exc: object) -> None:
         self._progress.__exit__(None, None, None)
 
+    def notice(self, text: str) -> None:
+        if not self._started:  # before the first phase (where the live view is): a line
+            self._progress.console.print(text, markup=False)
+
     def phase_started(self, info: PhaseInfo) -> None:
+        self._started = True
         description = f"{self._subject}: {info.title}"
         self._progress.update(self._task, total=info.total or None, description=description)
         if info.phase is Phase.ANSWER and (info.comparison, info.attempt) not in self._done:

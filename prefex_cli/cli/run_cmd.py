@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shlex
+from dataclasses import replace
 from pathlib import Path
 
 import typer
@@ -12,11 +13,11 @@ from ..clock import Clock
 from ..errors import SessionAborted
 from ..session.script import Step, StepHooks, load_script, run_script
 from .common import as_command, console
-from .session_cmd import frontend
+from .session_cmd import LiveOptionCommand, foxglove_option, frontend, live_address
 
 
 def register(app: typer.Typer) -> None:
-    app.command("run")(run_study)
+    app.command("run", cls=LiveOptionCommand)(run_study)
 
 
 def run_study(
@@ -37,6 +38,7 @@ def run_study(
         help="Continue a day that was stopped: finished steps are skipped, an unfinished "
         "session is resumed, an unfinished validation is walked again.",
     ),
+    foxglove: str | None = foxglove_option(),
 ) -> None:
     """Run a study script: familiarize, session, rest, validate, analyze, in its order.
 
@@ -45,6 +47,8 @@ def run_study(
     """
     with as_command():
         study = load_script(script, out_dir)
+        if foxglove is not None:  # every session and validation step serves the live view
+            study = replace(study, base=replace(study.base, foxglove=live_address(foxglove)))
         total = len(study.steps)
         again = " ".join(
             ["prefex run", shlex.quote(str(script))]

@@ -6,9 +6,11 @@ import contextlib
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.table import Table
+from typer.core import TyperCommand
 
 from ..errors import UsageError
 from ..log.chain import read_chain
@@ -17,7 +19,7 @@ from ..session.frontend import NoInput, OperatorInput, SessionObserver
 from ..session.jobs import ValidationOutcome, run_session, run_validation
 from ..session.resume import MAY_CHANGE, ResumePlan, inherited_settings, prepare_resume
 from ..session.runner import SessionOutcome
-from ..session.settings import ParticipantKind, SessionOptions, SessionSettings
+from ..session.settings import LiveAddress, ParticipantKind, SessionOptions, SessionSettings
 from .common import as_command, console, parse_floats, protocol_option
 from .keys import TerminalKeys
 from .live import FastProgress, LiveDisplay, preferred_because
@@ -31,6 +33,13 @@ LSL_HELP = (
     "prefex-telemetry) for LabRecorder; real time only."
 )
 LSL_WAIT_HELP = "Seconds to wait for a recorder to connect before the session starts (0: none)."
+FOXGLOVE = "--foxglove"
+FOXGLOVE_HELP = (
+    "Serve the session live to the Foxglove app (Open connection, Foxglove WebSocket, at the "
+    "address printed; docs/foxglove.md): every channel of the session file as it is written, "
+    "plus live-only derived channels. Alone: 127.0.0.1:8765; --foxglove=PORT or "
+    "--foxglove=HOST:PORT (0: any free port). Needs prefex[live]."
+)
 PARTICIPANT_HELP = (
     "interactive (the experimenter types the answers) or a simulated one: sim:linear, "
     "sim:power, sim:ideal. [default: interactive]"
@@ -42,9 +51,29 @@ KEYS_HELP = (
 )
 
 
+class LiveOptionCommand(TyperCommand):
+    """A command whose --foxglove takes its value only after '=' (--foxglove[=PORT]): alone, it
+    stands for the default address (typer's options always take a value otherwise)."""
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        end = args.index("--") if "--" in args else len(args)
+        given = [f"{FOXGLOVE}=" if arg == FOXGLOVE else arg for arg in args[:end]]
+        return super().parse_args(ctx, given + args[end:])
+
+
+def foxglove_option() -> Any:
+    """The --foxglove option, shared by session, validate and run."""
+    return typer.Option(None, FOXGLOVE, metavar="[=[HOST:]PORT]", help=FOXGLOVE_HELP)
+
+
+def live_address(value: str | None) -> LiveAddress | None:
+    """Where --foxglove serves (None when not given)."""
+    return None if value is None else LiveAddress.parse(value, FOXGLOVE)
+
+
 def register(app: typer.Typer) -> None:
-    app.command("session", epilog=KEYS_HELP)(session)
-    app.command("validate", epilog=KEYS_HELP)(validate)
+    app.command("session", epilog=KEYS_HELP, cls=LiveOptionCommand)(session)
+    app.command("validate", epilog=KEYS_HELP, cls=LiveOptionCommand)(validate)
 
 
 def session(
@@ -99,6 +128,7 @@ def session(
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out if it exists."),
     lsl: bool = typer.Option(False, "--lsl", help=LSL_HELP),
     lsl_wait: float = typer.Option(60.0, "--lsl-wait", help=LSL_WAIT_HELP),
+    foxglove: str | None = foxglove_option(),
 ) -> None:
     """Run the learning session: K timed comparisons, then the preferred profile."""
     with as_command():
@@ -122,7 +152,7 @@ def session(
             _print_resume(plan)
         else:
             settings = options.new_session(protocol_option(None), out, overwrite)
-        settings = replace(settings, lsl=lsl, lsl_wait_s=lsl_wait)
+        settings = replace(settings, lsl=lsl, lsl_wait_s=lsl_wait, foxglove=live_address(foxglove))
         with frontend(settings) as (observer, keys):
             outcome = run_session(settings, observer, keys, resume=plan)
         _print_outcome(outcome, out)
@@ -178,6 +208,7 @@ def validate(
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out if it exists."),
     lsl: bool = typer.Option(False, "--lsl", help=LSL_HELP),
     lsl_wait: float = typer.Option(60.0, "--lsl-wait", help=LSL_WAIT_HELP),
+    foxglove: str | None = foxglove_option(),
 ) -> None:
     """Validate the finished session's preferred profile against perturbed versions of it.
 
@@ -201,7 +232,7 @@ def validate(
         )
         chain = read_chain(session_file)
         settings = inherited_settings(chain, options, out, overwrite, strict=False)
-        settings = replace(settings, lsl=lsl, lsl_wait_s=lsl_wait)
+        settings = replace(settings, lsl=lsl, lsl_wait_s=lsl_wait, foxglove=live_address(foxglove))
         with frontend(settings) as (observer, keys):
             outcome = run_validation(settings, chain, observer, keys, allow_incomplete)
         _print_validation(outcome, out)

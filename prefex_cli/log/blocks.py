@@ -170,6 +170,11 @@ class BlockEncoder:
     Encoding waits until ``buffer_samples`` are pending (or :meth:`drain`), so rounding and
     decimation run vectorized over many blocks at once; the writer drains at every flush, so
     buffering never holds back more than a flush interval.
+
+    ``prompt_samples`` (a live viewer is attached, log/sink.py): the decimated sample messages
+    of each incoming block are encoded at once, in :meth:`add`, instead of with its block
+    messages. The messages are the same either way: the decimator runs on the sample stream
+    whatever the block boundaries, and block messages are cut at the same samples.
     """
 
     def __init__(
@@ -179,6 +184,7 @@ class BlockEncoder:
         scalars: tuple[str, ...],
         rate_hz: float,
         buffer_samples: int = 1000,
+        prompt_samples: bool = False,
     ) -> None:
         self._to_columns = to_columns
         self._flag = flag
@@ -188,6 +194,7 @@ class BlockEncoder:
         self._blocks: list[Any] = []
         self._count = 0
         self._offset_ns = 0
+        self._prompt_samples = prompt_samples
 
     def add(self, block: Any, offset_ns: int) -> tuple[list[Message], list[Message]]:
         """Take ``block``; returns (block messages, sample messages) ready to be written."""
@@ -200,6 +207,10 @@ class BlockEncoder:
         self._blocks.append(block)
         self._count += len(block)
         self._offset_ns = offset_ns
+        if self._prompt_samples:
+            samples += sample_messages(
+                self._to_columns(block), self._flag, offset_ns, self._decimator, self._scalars
+            )
         if self._count >= self._buffer_samples:
             more_blocks, more_samples = self._encode(full_only=True)
             blocks += more_blocks
@@ -229,6 +240,8 @@ class BlockEncoder:
             block_message(_slice_columns(columns, start, start + BLOCK_SAMPLES), self._offset_ns)
             for start in range(0, stop, BLOCK_SAMPLES)
         ]
+        if self._prompt_samples:  # encoded as they came in (add)
+            return blocks, []
         samples = sample_messages(
             columns, self._flag, self._offset_ns, self._decimator, self._scalars
         )

@@ -34,6 +34,7 @@ from ..records.session import SESSION_FORMAT_VERSION, LearningRecord, SessionMet
 from ..records.telemetry import MocapBlock, TelemetryBlock
 from .blocks import BlockEncoder, Message, mocap_columns, telemetry_columns
 from .channels import (
+    BLOCK_SAMPLES,
     CHANNELS,
     EVENTS_TOPIC,
     LEARNING_TOPIC,
@@ -46,6 +47,7 @@ from .channels import (
     TELEMETRY_TOPIC,
     library_string,
 )
+from .sink import LiveSink
 
 _OPTIONS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
 
@@ -72,6 +74,7 @@ class SessionWriter:
     ``metadata`` is the file's SessionMetadata (docs/session-format.md section 3); ``software``
     is filled in when empty. Times: event and learning ``time_ns`` is host time (ns since the
     Unix epoch); telemetry sample log time is ``round(time_s * 1e9) + clock_offset_ns``.
+    ``sink`` (log/sink.py) hears every message as it is written: a live viewer.
     """
 
     def __init__(
@@ -84,6 +87,7 @@ class SessionWriter:
         plot_rate_hz: float = PLOT_RATE_HZ,
         chunk_size: int = 1024 * 1024,
         name: str = "session file",
+        sink: LiveSink | None = None,
     ) -> None:
         self.metadata = _complete_metadata(metadata)
         self.name = name
@@ -96,10 +100,15 @@ class SessionWriter:
         self.learning_records = 0  # how many learning records were written (and synced)
         self._sequence: dict[int, int] = {}
         self._last_flush_s = monotonic()
-        self._telemetry = BlockEncoder(
-            telemetry_columns, "heel_strike", ("assistance", "profile_id"), plot_rate_hz
+        self._sink = sink
+        # a live viewer gets full blocks as they complete and samples as they come (sink.py)
+        live: dict[str, Any] = (
+            {"buffer_samples": BLOCK_SAMPLES, "prompt_samples": True} if sink else {}
         )
-        self._mocap = BlockEncoder(mocap_columns, "foot_contact", (), plot_rate_hz)
+        self._telemetry = BlockEncoder(
+            telemetry_columns, "heel_strike", ("assistance", "profile_id"), plot_rate_hz, **live
+        )
+        self._mocap = BlockEncoder(mocap_columns, "foot_contact", (), plot_rate_hz, **live)
         self._channel_ids: dict[str, int] = {}
         with self._writing():
             self._writer = Writer(stream, chunk_size=chunk_size, compression=CompressionType.ZSTD)
@@ -241,10 +250,13 @@ class SessionWriter:
 
     def _add(self, topic: str, messages: Iterable[Message]) -> None:
         channel_id = self._channel_ids[topic]
+        sink = self._sink
         for log_time, payload in messages:
             sequence = self._sequence.get(channel_id, 0)
             self._sequence[channel_id] = sequence + 1
             self._writer.add_message(channel_id, log_time, payload, log_time, sequence)
+            if sink is not None:
+                sink.message(topic, log_time, payload)
 
     def _write_encoded(
         self, block_topic: str, sample_topic: str, encoded: tuple[list[Message], list[Message]]

@@ -19,6 +19,8 @@ from ..batch import Batch, generate_batch
 from ..errors import PrefexError, SessionAborted, SessionFileError, SessionWriteError
 from ..exo.device import Exoskeleton
 from ..learning.learner import Learner
+from ..live.derived import LiveChannels
+from ..live.foxglove import FoxgloveLive
 from ..log.chain import SessionChain
 from ..log.writer import SessionWriter
 from ..lsl.outlets import LslStreams
@@ -28,6 +30,7 @@ from ..records.events import Abort, Error, SessionEnd, SessionStart
 from ..records.session import ProfileRecord, Seeds, SegmentRecord, SessionKind, ValidationSource
 from .comparison import ComparisonRunner
 from .frontend import NoInput, NullObserver, OperatorInput, SessionObserver
+from .live import LiveObserver, open_live
 from .parts import (
     lsl_publishers,
     make_clock,
@@ -38,7 +41,7 @@ from .parts import (
     resolve_seed,
     session_metadata,
 )
-from .phases import PhaseDriver
+from .phases import LIVE_STEP_S, PhaseDriver, Publisher
 from .resume import ResumePlan
 from .runner import FAMILIARIZATION_ID, SessionOutcome, SessionRunner
 from .settings import SessionSettings
@@ -82,12 +85,16 @@ def run_session(
     observer: SessionObserver | None = None,
     keys: OperatorInput | None = None,
     resume: ResumePlan | None = None,
+    live: FoxgloveLive | None = None,
 ) -> SessionOutcome:
-    """Run (or continue, with ``resume``) a learning session into ``settings.out``."""
+    """Run (or continue, with ``resume``) a learning session into ``settings.out``.
+
+    ``live``: a Foxglove server already open to publish on (kept open afterwards); without
+    it, ``settings.foxglove`` opens one for the session."""
     protocol = settings.protocol
     run = _session_run(settings) if resume is None else _resumed_run(resume)
     learner = learner_for(protocol, run.batch, run.seeds.learner or 0)
-    with _open(settings, run, observer, keys) as driver:
+    with _open(settings, run, observer, keys, live) as driver:
         runner = SessionRunner(
             protocol,
             run.batch,
@@ -157,8 +164,10 @@ def run_validation(
     observer: SessionObserver | None = None,
     keys: OperatorInput | None = None,
     allow_incomplete: bool = False,
+    live: FoxgloveLive | None = None,
 ) -> ValidationOutcome:
-    """Validate the finished session's preferred profile into ``settings.out``."""
+    """Validate the finished session's preferred profile into ``settings.out`` (``live`` as
+    for :func:`run_session`)."""
     preferred = preferred_profile(chain, allow_incomplete)
     seed = resolve_seed(settings.seed)
     metadata = chain.metadata
@@ -188,7 +197,7 @@ def run_validation(
     )
     segment = SegmentRecord(session_id=new_session_id())
     run = _Run(SessionKind.VALIDATION, batch, seeds, profiles, segment, source)
-    with _open(settings, run, observer, keys) as driver:
+    with _open(settings, run, observer, keys, live) as driver:
         participant = participant_factory(settings.participant, settings.protocol)
         comparisons = ComparisonRunner(driver, settings.protocol.timing, participant)
         results = walk_validation(trials, preferred, comparisons)
@@ -228,13 +237,21 @@ def _open(
     run: _Run,
     observer: SessionObserver | None,
     keys: OperatorInput | None,
+    given_live: FoxgloveLive | None = None,
 ) -> Iterator[PhaseDriver]:
-    lsl = open_lsl(settings, run.kind.value, observer or NullObserver(), keys or NoInput())
+    observer = observer or NullObserver()
+    live = given_live or open_live(settings, observer)
+    try:
+        lsl = open_lsl(settings, run.kind.value, observer, keys or NoInput())
+    except BaseException:
+        _close_live(live, given_live)
+        raise
     clock = make_clock(settings, run.clock_origin_ns)
     try:
         device = open_device(settings, clock)
     except BaseException:
         _close_lsl(lsl)
+        _close_live(live, given_live)
         raise
     exo = device.exo
     try:
@@ -249,26 +266,35 @@ def _open(
             run.segment,
             run.validation,
         )
-        writer = SessionWriter.create(settings.out, metadata, overwrite=settings.overwrite)
+        writer = SessionWriter.create(
+            settings.out, metadata, overwrite=settings.overwrite, sink=live
+        )
     except BaseException:
         _safe(exo)
         device.close()
         _close_lsl(lsl)
+        _close_live(live, given_live)
         raise
-    publishers = lsl_publishers(lsl, clock)
+    lsl_out = lsl_publishers(lsl, clock)
+    publishers: list[Publisher] = list(lsl_out)
+    if live is not None:
+        channels = LiveChannels(live.publish, settings.protocol, writer.metadata, clock.origin_ns)
+        publishers.append(channels)
+        observer = LiveObserver(observer, channels)
     driver = PhaseDriver(
         clock,
         exo,
         writer,
-        observer or NullObserver(),
+        observer,
         keys or NoInput(),
         device.mocap,
         publishers,
+        step_s=LIVE_STEP_S if live is not None and not clock.is_virtual else None,
     )
     try:
         driver.event(SessionStart(run.kind.value, settings.subject))
-        for publisher in publishers:
-            driver.event(publisher.clock_event())
+        for lsl_publisher in lsl_out:
+            driver.event(lsl_publisher.clock_event())
         yield driver
     except (SessionAborted, KeyboardInterrupt) as exc:
         _safe(exo)
@@ -291,12 +317,21 @@ def _open(
     finally:
         with suppress(PrefexError):
             driver.pump()
-        for publisher in publishers:
-            if publisher.failure is not None:
-                _log(driver, Error(publisher.failure))
+        for lsl_publisher in lsl_out:
+            if lsl_publisher.failure is not None:
+                _log(driver, Error(lsl_publisher.failure))
+        if live is not None and live.failure is not None:
+            _log(driver, Error(live.failure))
         writer.close()
         device.close()
         _close_lsl(lsl)
+        _close_live(live, given_live)
+
+
+def _close_live(live: FoxgloveLive | None, given: FoxgloveLive | None) -> None:
+    """Stop the server this job opened (one handed in stays open for its owner)."""
+    if live is not None and live is not given:
+        live.close()
 
 
 def _close_lsl(streams: LslStreams | None) -> None:

@@ -45,6 +45,8 @@ from .frontend import ANSWER_KEYS, KEY_HELP, Key, OperatorInput, PhaseInfo, Sess
 
 #: Step of the phase loop: the display refresh and the key/link polling period.
 REAL_STEP_S = 0.05
+#: The step with a live viewer attached (--foxglove): a sample reaches it within a step.
+LIVE_STEP_S = 0.02
 VIRTUAL_STEP_S = 0.5
 #: How long the host waits for a lost link to come back before it gives up (Q aborts sooner).
 LINK_WAIT_S = 600.0
@@ -84,6 +86,7 @@ class PhaseDriver:
         keys: OperatorInput,
         mocap: Acquisition | None = None,
         publishers: Sequence[Publisher] = (),
+        step_s: float | None = None,
     ) -> None:
         self.clock = clock
         self.exo = exo
@@ -92,7 +95,9 @@ class PhaseDriver:
         self.keys = keys
         self.mocap = mocap
         self.publishers = tuple(publishers)
-        self.step_s = VIRTUAL_STEP_S if clock.is_virtual else REAL_STEP_S
+        if step_s is None:
+            step_s = VIRTUAL_STEP_S if clock.is_virtual else REAL_STEP_S
+        self.step_s = step_s
         self._pending: deque[str] = deque()
 
     # -- time and the log ---------------------------------------------------------------------

@@ -241,7 +241,12 @@ def _session_step(
             return f"already done ({', '.join(chain.paths)})"
         out = _next_free(first)
         plan = prepare_resume(first, out, SessionOptions(), overwrite=False)
-        settings = replace(plan.settings, lsl=script.base.lsl, lsl_wait_s=script.base.lsl_wait_s)
+        settings = replace(
+            plan.settings,
+            lsl=script.base.lsl,
+            lsl_wait_s=script.base.lsl_wait_s,
+            foxglove=script.base.foxglove,
+        )
     with frontend(settings) as (observer, keys):
         outcome = run_session(settings, observer, keys, resume=plan)
     chain = read_chain(settings.out)

@@ -61,6 +61,27 @@ class ParticipantSettings:
 
 
 @dataclass(frozen=True)
+class LiveAddress:
+    """Where ``--foxglove`` serves the live view: a host and a port (0: any free port)."""
+
+    host: str = "127.0.0.1"
+    port: int = 8765
+
+    @classmethod
+    def parse(cls, text: str, option: str = "--foxglove") -> LiveAddress:
+        """``PORT``, ``HOST:PORT`` or ``HOST`` (then the default port); UsageError if not."""
+        host, sep, port_text = text.strip().rpartition(":")
+        if not sep:
+            host, port_text = ("", port_text) if port_text.isdigit() else (port_text, "")
+        host = host.strip("[]") or cls.host
+        if not port_text:
+            return cls(host)
+        if not port_text.isdigit() or int(port_text) > 65535:
+            raise UsageError(f"{option}: expected PORT (0-65535) or HOST:PORT, got {text!r}")
+        return cls(host, int(port_text))
+
+
+@dataclass(frozen=True)
 class SessionSettings:
     protocol: ProtocolSpec
     subject: str
@@ -73,6 +94,7 @@ class SessionSettings:
     overwrite: bool = False
     lsl: bool = False  # publish markers and telemetry on Lab Streaming Layer (lsl/)
     lsl_wait_s: float = 60.0  # how long to wait for a recorder before the session starts
+    foxglove: LiveAddress | None = None  # serve the live view in Foxglove there (live/)
 
     def __post_init__(self) -> None:
         if self.fast and not self.exo.simulated:

@@ -17,6 +17,7 @@ SDK stops the publishing, never the session: ``failure`` says what happened.
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Sequence
 from types import ModuleType
 from typing import Any
@@ -37,6 +38,8 @@ DEFAULT_HOST = "127.0.0.1"
 REAL_TIME_BACKLOG = 4096
 FAST_BACKLOG = 1 << 16
 SERVER_NAME = "prefex"
+#: How long a closing server lets a subscribed viewer receive what is still queued for it.
+LINGER_S = 0.5
 
 
 class _Subscriptions:
@@ -141,10 +144,14 @@ class FoxgloveLive:
         """A derived message, as JSON (NaN becomes null)."""
         self.message(topic, log_time_ns, orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY))
 
-    def close(self) -> None:
+    def close(self, linger_s: float = LINGER_S) -> None:
+        """Stop the server; with a viewer subscribed, first ``linger_s`` for the SDK to send
+        what it still queues for it (the session's last messages)."""
         if self._closed:
             return
         self._closed = True
+        if any(self._subscriptions.by_topic.values()):
+            time.sleep(linger_s)
         for channel in self._channels.values():
             with contextlib.suppress(Exception):  # what the SDK already dropped
                 channel.close()

@@ -1,26 +1,39 @@
 """FoxgloveLive: the session file's channels, live, on Foxglove's own WebSocket server.
 
-The SDK (``foxglove-sdk``, import ``foxglove``; the ``live`` extra) is imported when a server is
-opened, never when prefex starts. The server is the SDK's: it advertises every channel of the
-session file (same topics, schema names, JSON Schemas, ``json`` encoding) and the derived live
-channels (derived.py), and sends each message to every client subscribed to its channel.
+The SDK (``foxglove-sdk``, import ``foxglove``; the ``live`` extra) runs in a process of its
+own, started when a server is opened (never when prefex starts): it advertises every channel of
+the session file (same topics, schema names, JSON Schemas, ``json`` encoding) and the derived
+live channels (derived.py), and its server sends each message to every client subscribed to
+its channel, each client with its own queue of ``backlog`` messages (a viewer that stalls loses
+its oldest queued messages; a viewer that connects late sees the messages from its
+subscription on: the file has them all).
 
-Costs the session nothing it can feel: :meth:`FoxgloveLive.message` hands the JSON bytes the
-writer just wrote to the SDK, which queues them for each subscribed client and returns (a few
-microseconds; nothing at all is done for a channel no client subscribed to); the SDK's own
-threads do the sending. Each client has its own queue of ``backlog`` messages: a viewer that
-stalls loses its oldest queued messages, never the session's time, and a viewer that connects
-late sees the messages from its subscription on (the file has them all). A failure inside the
-SDK stops the publishing, never the session: ``failure`` says what happened.
+Why a process: the SDK's log call holds Python's interpreter lock while it runs, tens of
+microseconds and at times milliseconds once a client is connected, and the 500 Hz controller of
+the simulator is a Python thread of the session's process that needs that lock at every tick
+(bench/foxglove.py measured the controller's tick lateness p99 going from 0.4 to 1-3 ms with the
+SDK in the session's process, a viewer connected). In the session's process, publishing is
+:meth:`FoxgloveLive.message`: put the bytes the writer just wrote on a queue (about a
+microsecond) and return; one thread of its own writes them, in order, to the pipe the SDK's
+process reads (``python -m prefex_cli.live.foxglove``; the write waits outside the lock).
+A failure of the SDK or its process stops the publishing, never the session: ``failure`` says
+what happened.
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib.util
+import json
+import queue
+import struct
+import subprocess
+import sys
+import threading
 import time
 from collections.abc import Sequence
 from types import ModuleType
-from typing import Any
+from typing import IO, Any
 
 import orjson
 
@@ -33,26 +46,20 @@ INSTALL_HINT = "pip install 'prefex[live]'"
 DEFAULT_PORT = 8765
 DEFAULT_HOST = "127.0.0.1"
 #: Messages queued per client before its oldest are dropped: about a minute of a real-time
-#: session (about 65 messages a second), and a whole short session on the virtual clock,
+#: session (about 75 messages a second), and a whole short session on the virtual clock,
 #: where the session outruns any viewer.
 REAL_TIME_BACKLOG = 4096
 FAST_BACKLOG = 1 << 16
+#: Messages waiting for the SDK's process before the newest are dropped (it reads them at
+#: once; only a stuck process lets them pile up).
+PIPE_BACKLOG = 1 << 16
 SERVER_NAME = "prefex"
 #: How long a closing server lets a subscribed viewer receive what is still queued for it.
 LINGER_S = 0.5
-
-
-class _Subscriptions:
-    """The SDK's server listener: how many clients are subscribed to each topic now."""
-
-    def __init__(self) -> None:
-        self.by_topic: dict[str, set[int]] = {}
-
-    def on_subscribe(self, client: Any, channel: Any) -> None:
-        self.by_topic.setdefault(channel.topic, set()).add(int(client.id))
-
-    def on_unsubscribe(self, client: Any, channel: Any) -> None:
-        self.by_topic.get(channel.topic, set()).discard(int(client.id))
+START_TIMEOUT_S = 60.0
+#: A message to the SDK's process: payload length, channel index, log time (ns); the payload.
+_FRAME = struct.Struct("<IHQ")
+_STOP = 0xFFFFFFFF  # the length that says: no more messages
 
 
 def load_foxglove(option: str = "--foxglove") -> ModuleType:
@@ -65,6 +72,16 @@ def load_foxglove(option: str = "--foxglove") -> ModuleType:
             f"({INSTALL_HINT})"
         ) from None
     return foxglove
+
+
+def _check_installed(option: str) -> None:
+    """The same error as load_foxglove, without importing the SDK in the session's process."""
+    try:
+        found = importlib.util.find_spec("foxglove") is not None
+    except (ImportError, ValueError):  # a broken or blocked package
+        found = False
+    if not found:
+        load_foxglove(option)  # raises the one-line UsageError
 
 
 class FoxgloveLive:
@@ -83,37 +100,53 @@ class FoxgloveLive:
         extra_channels: Sequence[ChannelSpec] = (),
         option: str = "--foxglove",
     ) -> None:
-        fox = load_foxglove(option)
+        _check_installed(option)
         self.host = host
         self.failure: str | None = None
         self.messages_sent = 0
-        self._context = fox.Context()
-        self._subscriptions = _Subscriptions()
-        try:
-            self._server = fox.start_server(
-                name=SERVER_NAME,
-                host=host,
-                port=port,
-                context=self._context,
-                server_listener=self._subscriptions,
-                message_backlog_size=backlog,
-            )
-        except Exception as exc:  # the SDK raises its own error for a port in use
-            raise UsageError(f"{option}: cannot listen on {host}:{port} ({exc})") from None
-        self.port = int(self._server.port)
-        self._channels: dict[str, Any] = {}
-        try:
-            for spec in (*CHANNELS, *extra_channels):
-                schema = fox.Schema(
-                    name=spec.schema_name, encoding="jsonschema", data=orjson.dumps(spec.schema)
-                )
-                self._channels[spec.topic] = fox.Channel(
-                    spec.topic, schema=schema, message_encoding="json", context=self._context
-                )
-        except BaseException:
-            self._server.stop()
-            raise
+        self.messages_dropped = 0
+        specs = (*CHANNELS, *extra_channels)
+        self._index = {spec.topic: k for k, spec in enumerate(specs)}
+        self._subscriptions: dict[str, int] = {}
+        self._process = subprocess.Popen(
+            [sys.executable, "-m", "prefex_cli.live.foxglove"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,  # the SDK's own log lines would break the live display
+        )
+        assert self._process.stdin is not None and self._process.stdout is not None
+        self._stdin: IO[bytes] = self._process.stdin
+        self._stdout: IO[bytes] = self._process.stdout
+        setup = {
+            "host": host,
+            "port": port,
+            "backlog": backlog,
+            "channels": [[s.topic, s.schema_name, orjson.dumps(s.schema).decode()] for s in specs],
+        }
+        self.port = self._started(orjson.dumps(setup), host, port, option)
+        self._queue: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._pending = 0
         self._closed = False
+        self._writer = threading.Thread(target=self._write_all, name="foxglove-out", daemon=True)
+        self._reader = threading.Thread(target=self._read_all, name="foxglove-in", daemon=True)
+        self._writer.start()
+        self._reader.start()
+
+    def _started(self, setup: bytes, host: str, port: int, option: str) -> int:
+        """The port the SDK's process listens on, or its one-line error."""
+        answer: dict[str, Any] = {}
+        try:
+            self._stdin.write(struct.pack("<I", len(setup)) + setup)
+            self._stdin.flush()
+            answer = json.loads(self._stdout.readline() or b"{}")
+        except (OSError, ValueError):
+            pass
+        if "port" in answer:
+            return int(answer["port"])
+        self._end_process()
+        if "error" in answer:
+            raise UsageError(f"{option}: cannot listen on {host}:{port} ({answer['error']})")
+        raise UsageError(f"{option}: Foxglove's SDK did not start ({self._process.returncode})")
 
     @property
     def url(self) -> str:
@@ -123,42 +156,164 @@ class FoxgloveLive:
 
     @property
     def topics(self) -> tuple[str, ...]:
-        return tuple(self._channels)
+        return tuple(self._index)
 
     def viewers(self, topic: str) -> int:
-        """How many clients are subscribed to ``topic`` now (as the server last heard)."""
-        return len(self._subscriptions.by_topic.get(topic, ()))
+        """How many clients are subscribed to ``topic`` now (as the server last told)."""
+        return self._subscriptions.get(topic, 0)
 
     def message(self, topic: str, log_time_ns: int, payload: bytes) -> None:
-        """Hand one message to the SDK (it queues it per subscribed client and returns)."""
+        """Queue one message for the SDK and return (the writer thread sends it on)."""
         if self.failure is not None or self._closed:
             return
-        try:
-            self._channels[topic].log(payload, log_time=int(log_time_ns))
-        except Exception as exc:  # the SDK's own errors: stop publishing, keep the session
-            self.failure = f"Foxglove live view: {type(exc).__name__}: {exc}"
+        if self._pending >= PIPE_BACKLOG:
+            self.messages_dropped += 1
             return
+        self._pending += 1
+        self._queue.put(_FRAME.pack(len(payload), self._index[topic], int(log_time_ns)) + payload)
         self.messages_sent += 1
 
     def publish(self, topic: str, value: dict[str, Any], log_time_ns: int) -> None:
         """A derived message, as JSON (NaN becomes null)."""
         self.message(topic, log_time_ns, orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY))
 
-    def close(self, linger_s: float = LINGER_S) -> None:
-        """Stop the server; with a viewer subscribed, first ``linger_s`` for the SDK to send
-        what it still queues for it (the session's last messages)."""
+    def close(self) -> None:
+        """Stop the server once what was queued is sent; with a viewer subscribed, the SDK's
+        process first has LINGER_S to send what it still queues (the session's last messages)."""
         if self._closed:
             return
         self._closed = True
-        if any(self._subscriptions.by_topic.values()):
-            time.sleep(linger_s)
-        for channel in self._channels.values():
-            with contextlib.suppress(Exception):  # what the SDK already dropped
-                channel.close()
-        self._server.stop()
+        self._queue.put(None)
+        self._writer.join(timeout=30.0)
+        try:
+            self._process.wait(timeout=30.0 + LINGER_S)
+        except subprocess.TimeoutExpired:
+            self._end_process()
+        self._reader.join(timeout=5.0)
+        with contextlib.suppress(OSError):
+            self._stdout.close()
 
     def __enter__(self) -> FoxgloveLive:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    # -- the threads ----------------------------------------------------------------------
+
+    def _end_process(self) -> None:
+        with contextlib.suppress(OSError):
+            self._stdin.close()
+        try:
+            self._process.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            self._process.kill()
+            self._process.wait(timeout=5.0)
+
+    def _write_all(self) -> None:
+        """Every queued message to the SDK's process, in order; then the stop."""
+        try:
+            while (frame := self._queue.get()) is not None:
+                self._pending -= 1
+                if self.failure is None:
+                    self._stdin.write(frame)
+                    if self._queue.empty():
+                        self._stdin.flush()
+            self._stdin.write(_FRAME.pack(_STOP, 0, 0))
+            self._stdin.close()
+        except (OSError, ValueError) as exc:  # the SDK's process is gone
+            self.failure = self.failure or f"Foxglove live view: its process stopped ({exc})"
+            while self._queue.get() is not None:  # let message() return at once
+                self._pending -= 1
+
+    def _read_all(self) -> None:
+        """What the SDK's process tells: subscriptions, a failure."""
+        with contextlib.suppress(OSError, ValueError):
+            for line in self._stdout:
+                what = json.loads(line)
+                if "subscribed" in what:
+                    self._subscriptions[what["subscribed"]] = int(what["clients"])
+                elif "failure" in what:
+                    self.failure = self.failure or str(what["failure"])
+
+
+# -- the SDK's process ------------------------------------------------------------------------
+
+
+class _Subscriptions:
+    """The SDK's server listener: who is subscribed to what, told on stdout."""
+
+    def __init__(self, tell: Any) -> None:
+        self.tell = tell
+        self.by_topic: dict[str, set[int]] = {}
+
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        self.by_topic.setdefault(channel.topic, set()).add(int(client.id))
+        self.tell({"subscribed": channel.topic, "clients": len(self.by_topic[channel.topic])})
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        self.by_topic.get(channel.topic, set()).discard(int(client.id))
+        self.tell({"subscribed": channel.topic, "clients": len(self.by_topic[channel.topic])})
+
+
+def _read_exact(stream: IO[bytes], size: int) -> bytes:
+    data = stream.read(size)
+    if len(data) != size:
+        raise EOFError
+    return data
+
+
+def serve(stdin: IO[bytes], stdout: IO[bytes]) -> None:
+    """The SDK's process: read the setup, start the server and its channels, tell the port,
+    then log every message read from ``stdin`` until the stop or the pipe's end."""
+    lock = threading.Lock()
+
+    def tell(what: dict[str, Any]) -> None:
+        with lock, contextlib.suppress(OSError, ValueError):
+            stdout.write(orjson.dumps(what) + b"\n")
+            stdout.flush()
+
+    (size,) = struct.unpack("<I", _read_exact(stdin, 4))
+    setup = orjson.loads(_read_exact(stdin, size))
+    listener = _Subscriptions(tell)
+    try:
+        fox = load_foxglove()
+        context = fox.Context()
+        server = fox.start_server(
+            name=SERVER_NAME,
+            host=setup["host"],
+            port=setup["port"],
+            context=context,
+            server_listener=listener,
+            message_backlog_size=setup["backlog"],
+        )
+        logs = [
+            fox.Channel(
+                topic,
+                schema=fox.Schema(name=name, encoding="jsonschema", data=schema.encode()),
+                message_encoding="json",
+                context=context,
+            ).base.log
+            for topic, name, schema in setup["channels"]
+        ]
+    except Exception as exc:  # a port in use, an address not local, ...
+        tell({"error": str(exc)})
+        return
+    tell({"port": int(server.port)})
+    try:
+        while True:
+            size, index, log_time_ns = _FRAME.unpack(_read_exact(stdin, _FRAME.size))
+            if size == _STOP:
+                break
+            logs[index](_read_exact(stdin, size), log_time_ns)
+    except EOFError:
+        pass  # the session's process is gone: stop
+    except Exception as exc:  # the SDK's own error: tell, stop publishing
+        tell({"failure": f"Foxglove live view: {type(exc).__name__}: {exc}"})
+    if any(listener.by_topic.values()):
+        time.sleep(LINGER_S)
+    server.stop()
+
+
+if __name__ == "__main__":
+    serve(sys.stdin.buffer, sys.stdout.buffer)

@@ -1,26 +1,17 @@
-"""What the live tests share: a session file's messages per topic, in the order written."""
+"""What the live tests share."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from mcap.reader import make_reader
-
 from prefex_cli.live.foxglove import FoxgloveLive
 from prefex_cli.protocol import ProtocolSpec, load_protocol
-from tests.support.foxglove_viewer import Viewer
+from tests.support.foxglove_viewer import Viewer, file_messages
 from tests.support.link_harness import wait_for
 
+__all__ = ["DEMO", "contiguous_tail", "demo", "file_messages", "wait_all", "wait_subscribed"]
+
 DEMO = Path(__file__).resolve().parents[2] / "prefex_cli" / "protocols" / "demo.yaml"
-
-
-def file_messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
-    """topic -> [(log_time_ns, payload)] in the order the writer wrote them."""
-    found: dict[str, list[tuple[int, bytes]]] = {}
-    with open(path, "rb") as stream:
-        for _, channel, message in make_reader(stream).iter_messages(log_time_order=False):
-            found.setdefault(channel.topic, []).append((message.log_time, message.data))
-    return found
 
 
 def demo() -> ProtocolSpec:

@@ -22,8 +22,10 @@ import threading
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
+from mcap.reader import make_reader
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
@@ -95,6 +97,7 @@ class Viewer:
                 max_size=None,
                 max_queue=1 if not self.read else 1024,
                 open_timeout=30,
+                close_timeout=5 if self.read else 0.1,  # a stalled one hears no close
             ) as connection:
                 self._connection = connection
                 self.subprotocol = connection.subprotocol
@@ -144,3 +147,12 @@ class Viewer:
         got = Received(log_time, bytes(message[_HEADER.size :]), time.time_ns())
         with self._lock:
             self.received.setdefault(topic, []).append(got)
+
+
+def file_messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """A session file's messages: topic -> [(log_time_ns, payload)] in the order written."""
+    found: dict[str, list[tuple[int, bytes]]] = {}
+    with open(path, "rb") as stream:
+        for _, channel, message in make_reader(stream).iter_messages(log_time_order=False):
+            found.setdefault(channel.topic, []).append((message.log_time, message.data))
+    return found

@@ -8,11 +8,11 @@ its channel, each client with its own queue of ``backlog`` messages (a viewer th
 its oldest queued messages; a viewer that connects late sees the messages from its
 subscription on: the file has them all).
 
-Why a process: the SDK's log call holds Python's interpreter lock while it runs, tens of
-microseconds and at times milliseconds once a client is connected, and the 500 Hz controller of
-the simulator is a Python thread of the session's process that needs that lock at every tick
-(bench/foxglove.py measured the controller's tick lateness p99 going from 0.4 to 1-3 ms with the
-SDK in the session's process, a viewer connected). In the session's process, publishing is
+Why a process: called on the session's thread with a viewer connected, the SDK's log call took
+38 us at the median and 3 ms at the 99th percentile (bench runs on a busy 2-core machine), and
+the controller's tick lateness p99 went from 0.4 ms to 1-3 ms; the simulator's 500 Hz
+controller is a Python thread of the session's process, so everything the session's process
+does between its ticks counts. In the session's process, publishing is
 :meth:`FoxgloveLive.message`: put the bytes the writer just wrote on a queue (about a
 microsecond) and return; one thread of its own writes them, in order, to the pipe the SDK's
 process reads (``python -m prefex_cli.live.foxglove``; the write waits outside the lock).

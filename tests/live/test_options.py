@@ -84,3 +84,27 @@ def test_a_port_in_use_is_one_line() -> None:
     message = str(caught.value)
     assert message.startswith(f"--foxglove: cannot listen on 127.0.0.1:{port} (")
     assert "\n" not in message
+
+
+def test_a_study_script_serves_each_session_and_validation_step(tmp_path: Path) -> None:
+    """prefex run --foxglove=0: the session step and the validation step each say where."""
+    demo = Path(__file__).resolve().parents[2] / "prefex_cli" / "protocols" / "demo.yaml"
+    script = tmp_path / "day.yaml"
+    script.write_text(
+        "format_version: 1\nsubject: D1\n"
+        f"protocol: {demo}\nparticipant: sim:linear\nfast: true\n"
+        f"out_dir: {tmp_path / 'out'}\nsteps:\n  - session\n  - validate\n",
+        encoding="utf-8",
+    )
+    result = subprocess.run(
+        [sys.executable, "-m", "prefex_cli", "run", str(script), "--foxglove=0"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    lines = [line for line in result.stdout.splitlines() if "Foxglove live view:" in line]
+    assert len(lines) == 2
+    assert all(line.startswith("Foxglove live view: ws://127.0.0.1:") for line in lines)
+    assert (tmp_path / "out" / "D1-session.mcap").exists()
+    assert (tmp_path / "out" / "D1-validation.mcap").exists()

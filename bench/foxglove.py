@@ -1,12 +1,13 @@
 """Foxglove live-view benchmark (issue 30): --foxglove costs the 500 Hz session nothing.
 
-Two real-time runs of the same session loop (tests/support/live_rig.py: the simulated
+Real-time runs of the same session loop (tests/support/live_rig.py: the simulated
 exoskeleton ticking on its RealTimeDriver at 500 Hz while the phase driver plays comparisons
 of A 4 s / off 1 s / B 4 s / answer 1 s, pumping telemetry into a session file every 20 ms,
-as ``prefex session --foxglove`` does), one without a live view, then one publishing every
+as ``prefex session --foxglove`` does), alternately without a live view and publishing every
 message through Foxglove's SDK server to one connected viewer in its own process (a real
 WebSocket client speaking Foxglove's protocol, subscribed to every channel before the session
-clock starts, as the Foxglove app would be). Reported:
+clock starts, as the Foxglove app would be); alternating spreads the load of a shared machine
+over both kinds, and each kind's figures pool its runs. Reported:
 
 - controller tick lateness p50 / p99 / max of both runs (wall time a tick's command was
   computed minus its nominal time, as bench.simulator and bench.lsl measure it, the first
@@ -19,8 +20,8 @@ clock starts, as the Foxglove app would be). Reported:
   session's clock, to the viewer's time.time_ns() on receipt): median and p99 (target: median
   at most 20 ms); and the same for the 50-sample blocks, from their last sample.
 
-    python -m bench.foxglove            # 60 s per run
-    python -m bench.foxglove --quick    # 10 s per run (under 30 s in all)
+    python -m bench.foxglove            # 3 pairs of 40 s runs (about 5 minutes)
+    python -m bench.foxglove --quick    # 1 pair of 10 s runs (under 30 s in all)
 
 Prints a table, then one line of JSON. The machine may be shared: lateness moves with its load.
 """
@@ -87,36 +88,41 @@ def with_viewer(duration_s: float, folder: Path) -> tuple[RigRun, dict[str, Any]
     return run, pickle.loads(dump.read_bytes()), sent
 
 
-def lateness(run: RigRun) -> dict[str, float]:
-    steady = run.steady_ms
+def lateness(runs: list[RigRun]) -> dict[str, Any]:
+    steady = np.concatenate([run.steady_ms for run in runs])
     return {
-        "ticks": run.ticks,
+        "ticks": sum(run.ticks for run in runs),
+        "runs_p99_ms": [round(float(np.percentile(run.steady_ms, 99)), 3) for run in runs],
         "p50_ms": float(np.percentile(steady, 50)),
         "p99_ms": float(np.percentile(steady, 99)),
         "max_ms": float(steady.max()),
     }
 
 
-def compare(run: RigRun, received: dict[str, Any]) -> dict[str, Any]:
+def compare(runs: list[tuple[RigRun, dict[str, Any]]]) -> dict[str, Any]:
     """The viewer's messages against the file's, channel by channel; and the latencies."""
-    recorded = file_messages(run.path)
-    identical, lost, extra = [], 0, 0
-    for topic in RECORDED:
-        mine = [(t, p) for t, p, _ in received.get(topic, [])]
-        theirs = recorded.get(topic, [])
-        identical.append(mine == theirs)
-        lost += max(0, len(theirs) - len(mine))
-        extra += max(0, len(mine) - len(theirs))
-    samples = np.array([(a - t) / 1e6 for t, _, a in received.get(TELEMETRY_TOPIC, [])])
+    identical, lost, extra, in_files = [], 0, 0, 0
+    samples_ms: list[float] = []
     blocks = []
-    for _, payload, arrived in received.get(TELEMETRY_BLOCK_TOPIC, []):
-        block = orjson.loads(payload)
-        last_ns = round(block["time_s"][-1] * 1e9) + block["clock_offset_ns"]
-        blocks.append((arrived - last_ns) / 1e6)
+    for run, received in runs:
+        recorded = file_messages(run.path)
+        in_files += sum(len(v) for v in recorded.values())
+        for topic in RECORDED:
+            mine = [(t, p) for t, p, _ in received.get(topic, [])]
+            theirs = recorded.get(topic, [])
+            identical.append(mine == theirs)
+            lost += max(0, len(theirs) - len(mine))
+            extra += max(0, len(mine) - len(theirs))
+        samples_ms += [(a - t) / 1e6 for t, _, a in received.get(TELEMETRY_TOPIC, [])]
+        for _, payload, arrived in received.get(TELEMETRY_BLOCK_TOPIC, []):
+            block = orjson.loads(payload)
+            last_ns = round(block["time_s"][-1] * 1e9) + block["clock_offset_ns"]
+            blocks.append((arrived - last_ns) / 1e6)
+    samples = np.array(samples_ms)
     return {
         "channels_identical": int(sum(identical)),
-        "channels": len(RECORDED),
-        "messages_in_file": sum(len(v) for v in recorded.values()),
+        "channels": len(identical),
+        "messages_in_file": in_files,
         "messages_lost": lost,
         "messages_extra": extra,
         "sample_latency_median_ms": float(np.median(samples)),
@@ -135,15 +141,24 @@ def main() -> None:
     if args.viewer:
         viewer_process(args.viewer, args.dump)
         return
-    duration_s = 10.0 if args.quick else 60.0
+    duration_s, pairs = (10.0, 1) if args.quick else (40.0, 3)
     folder = Path(tempfile.mkdtemp(prefix="bench-foxglove-"))
-    plain = lateness(run_rig(duration_s, None, folder / "plain"))
-    run, received, sent = with_viewer(duration_s, folder / "live")
-    live = lateness(run)
-    got = compare(run, received)
+    plain_runs, live_runs, sent = [], [], 0
+    for pair in range(pairs):
+        plain_runs.append(run_rig(duration_s, None, folder / f"plain{pair}"))
+        run, received, count = with_viewer(duration_s, folder / f"live{pair}")
+        live_runs.append((run, received))
+        sent += count
+    plain = lateness(plain_runs)
+    live = lateness([run for run, _ in live_runs])
+    got = compare(live_runs)
     b, w = plain, live
     rows = [
-        (f"ticks in {duration_s:.0f} s: without / with", f"{b['ticks']} / {w['ticks']}", ""),
+        (
+            f"ticks in {pairs} x {duration_s:.0f} s: without / with",
+            f"{b['ticks']} / {w['ticks']}",
+            "",
+        ),
         ("tick lateness p50 (ms): without / with", f"{b['p50_ms']:.3f} / {w['p50_ms']:.3f}", ""),
         (
             "tick lateness p99 (ms): without / with",
@@ -151,6 +166,8 @@ def main() -> None:
             "within 0.2",
         ),
         ("tick lateness max (ms): without / with", f"{b['max_ms']:.3f} / {w['max_ms']:.3f}", ""),
+        ("  p99 of each run (ms): without", " ".join(map(str, b["runs_p99_ms"])), ""),
+        ("  p99 of each run (ms): with", " ".join(map(str, w["runs_p99_ms"])), ""),
         ("messages handed to the SDK (with derived)", f"{sent}", ""),
         (
             "recorded channels identical at the viewer",

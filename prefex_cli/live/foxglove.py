@@ -14,8 +14,9 @@ the controller's tick lateness p99 went from 0.4 ms to 1-3 ms; the simulator's 5
 controller is a Python thread of the session's process, so everything the session's process
 does between its ticks counts. In the session's process, publishing is
 :meth:`FoxgloveLive.message`: put the bytes the writer just wrote on a queue (about a
-microsecond) and return; one thread of its own writes them, in order, to the pipe the SDK's
-process reads (``python -m prefex_cli.live.foxglove``; the write waits outside the lock).
+microsecond) and return; one thread of its own, woken once per burst (the pump's messages),
+writes them, in order, to the pipe the SDK's process reads (``python -m
+prefex_cli.live.foxglove``; the write waits outside the lock).
 A failure of the SDK or its process stops the publishing, never the session: ``failure`` says
 what happened.
 """
@@ -25,7 +26,6 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import json
-import queue
 import struct
 import subprocess
 import sys
@@ -124,8 +124,9 @@ class FoxgloveLive:
             "channels": [[s.topic, s.schema_name, orjson.dumps(s.schema).decode()] for s in specs],
         }
         self.port = self._started(orjson.dumps(setup), host, port, option)
-        self._queue: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
-        self._pending = 0
+        self._frames: list[bytes] = []  # waiting for the writer thread (appended under the GIL)
+        self._ready = threading.Event()  # set by the first frame of a burst, or by close
+        self._lock = threading.Lock()  # around the list's hand-over
         self._closed = False
         self._writer = threading.Thread(target=self._write_all, name="foxglove-out", daemon=True)
         self._reader = threading.Thread(target=self._read_all, name="foxglove-in", daemon=True)
@@ -166,12 +167,16 @@ class FoxgloveLive:
         """Queue one message for the SDK and return (the writer thread sends it on)."""
         if self.failure is not None or self._closed:
             return
-        if self._pending >= PIPE_BACKLOG:
-            self.messages_dropped += 1
-            return
-        self._pending += 1
-        self._queue.put(_FRAME.pack(len(payload), self._index[topic], int(log_time_ns)) + payload)
+        frame = _FRAME.pack(len(payload), self._index[topic], int(log_time_ns)) + payload
+        with self._lock:
+            if len(self._frames) >= PIPE_BACKLOG:
+                self.messages_dropped += 1
+                return
+            self._frames.append(frame)
+            first = len(self._frames) == 1
         self.messages_sent += 1
+        if first:  # the first of a burst (one pump's messages) wakes the writer, once
+            self._ready.set()
 
     def publish(self, topic: str, value: dict[str, Any], log_time_ns: int) -> None:
         """A derived message, as JSON (NaN becomes null)."""
@@ -183,7 +188,7 @@ class FoxgloveLive:
         if self._closed:
             return
         self._closed = True
-        self._queue.put(None)
+        self._ready.set()
         self._writer.join(timeout=30.0)
         try:
             self._process.wait(timeout=30.0 + LINGER_S)
@@ -211,20 +216,23 @@ class FoxgloveLive:
             self._process.wait(timeout=5.0)
 
     def _write_all(self) -> None:
-        """Every queued message to the SDK's process, in order; then the stop."""
+        """Every waiting message to the SDK's process, in order, a burst in one write (one
+        wake-up of this thread per pump, not per message); then the stop."""
         try:
-            while (frame := self._queue.get()) is not None:
-                self._pending -= 1
-                if self.failure is None:
-                    self._stdin.write(frame)
-                    if self._queue.empty():
-                        self._stdin.flush()
+            while True:
+                self._ready.wait()
+                self._ready.clear()
+                with self._lock:
+                    burst, self._frames = self._frames, []
+                if burst:
+                    self._stdin.write(b"".join(burst))
+                    self._stdin.flush()
+                if self._closed and not self._frames:
+                    break
             self._stdin.write(_FRAME.pack(_STOP, 0, 0))
             self._stdin.close()
         except (OSError, ValueError) as exc:  # the SDK's process is gone
             self.failure = self.failure or f"Foxglove live view: its process stopped ({exc})"
-            while self._queue.get() is not None:  # let message() return at once
-                self._pending -= 1
 
     def _read_all(self) -> None:
         """What the SDK's process tells: subscriptions, a failure."""

@@ -8,15 +8,19 @@ its channel, each client with its own queue of ``backlog`` messages (a viewer th
 its oldest queued messages; a viewer that connects late sees the messages from its
 subscription on: the file has them all).
 
-Why a process: called on the session's thread with a viewer connected, the SDK's log call took
-38 us at the median and 3 ms at the 99th percentile (bench runs on a busy 2-core machine), and
-the controller's tick lateness p99 went from 0.4 ms to 1-3 ms; the simulator's 500 Hz
-controller is a Python thread of the session's process, so everything the session's process
-does between its ticks counts. In the session's process, publishing is
-:meth:`FoxgloveLive.message`: put the bytes the writer just wrote on a queue (about a
-microsecond) and return; one thread of its own, woken once per burst (the pump's messages),
-writes them, in order, to the pipe the SDK's process reads (``python -m
-prefex_cli.live.foxglove``; the write waits outside the lock).
+Why a process, and no thread: the simulator's 500 Hz controller is a Python thread of the
+session's process, and it waits for the interpreter lock whenever another thread of that
+process holds it, longest when that thread is preempted on a busy machine. Called on the
+session's thread with a viewer connected, the SDK's log call took 38 us at the median and 3 ms
+at the 99th percentile; with the SDK in its own process but a thread of ours feeding its pipe,
+the controller's tick lateness p99 still went from 0.36 to 1.2-2.5 ms (bench/foxglove.py, a
+busy 2-core machine). So :meth:`FoxgloveLive.message`, on the session's thread, appends the
+message to what waits and writes what the pipe takes now to the SDK's process (``python -m
+prefex_cli.live.foxglove``), never waiting (the pipe is non-blocking): what the process has not
+read yet goes with the next message, or at :meth:`close`. Nothing else of ours runs in the
+session's process but a thread blocked reading what the SDK's process tells (subscriptions).
+The SDK's process runs 10 nicer than the session, in a session of its own (Ctrl-C is the
+session's; the server stops when the session closes it or its pipe ends).
 A failure of the SDK or its process stops the publishing, never the session: ``failure`` says
 what happened.
 """
@@ -26,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import json
+import os
 import struct
 import subprocess
 import sys
@@ -50,13 +55,15 @@ DEFAULT_HOST = "127.0.0.1"
 #: where the session outruns any viewer.
 REAL_TIME_BACKLOG = 4096
 FAST_BACKLOG = 1 << 16
-#: Messages waiting for the SDK's process before the newest are dropped (it reads them at
+#: Bytes waiting for the SDK's process before new messages are dropped (it reads them at
 #: once; only a stuck process lets them pile up).
-PIPE_BACKLOG = 1 << 16
+PIPE_BACKLOG_BYTES = 64 << 20
 SERVER_NAME = "prefex"
 #: How long a closing server lets a subscribed viewer receive what is still queued for it.
 LINGER_S = 0.5
 START_TIMEOUT_S = 60.0
+#: How much nicer than the session the SDK's process runs (os.nice).
+NICE = 10
 #: A message to the SDK's process: payload length, channel index, log time (ns); the payload.
 _FRAME = struct.Struct("<IHQ")
 _STOP = 0xFFFFFFFF  # the length that says: no more messages
@@ -113,6 +120,7 @@ class FoxgloveLive:
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,  # the SDK's own log lines would break the live display
+            start_new_session=True,  # Ctrl-C is the session's: it closes the server itself
         )
         assert self._process.stdin is not None and self._process.stdout is not None
         self._stdin: IO[bytes] = self._process.stdin
@@ -124,13 +132,12 @@ class FoxgloveLive:
             "channels": [[s.topic, s.schema_name, orjson.dumps(s.schema).decode()] for s in specs],
         }
         self.port = self._started(orjson.dumps(setup), host, port, option)
-        self._frames: list[bytes] = []  # waiting for the writer thread (appended under the GIL)
-        self._ready = threading.Event()  # set by the first frame of a burst, or by close
-        self._lock = threading.Lock()  # around the list's hand-over
+        # the pipe never blocks the session: what the SDK's process has not read yet waits here
+        self._fd = self._stdin.fileno()
+        os.set_blocking(self._fd, False)
+        self._unsent = bytearray()
         self._closed = False
-        self._writer = threading.Thread(target=self._write_all, name="foxglove-out", daemon=True)
         self._reader = threading.Thread(target=self._read_all, name="foxglove-in", daemon=True)
-        self._writer.start()
         self._reader.start()
 
     def _started(self, setup: bytes, host: str, port: int, option: str) -> int:
@@ -167,16 +174,25 @@ class FoxgloveLive:
         """Queue one message for the SDK and return (the writer thread sends it on)."""
         if self.failure is not None or self._closed:
             return
-        frame = _FRAME.pack(len(payload), self._index[topic], int(log_time_ns)) + payload
-        with self._lock:
-            if len(self._frames) >= PIPE_BACKLOG:
-                self.messages_dropped += 1
-                return
-            self._frames.append(frame)
-            first = len(self._frames) == 1
+        if len(self._unsent) > PIPE_BACKLOG_BYTES:  # the SDK's process reads nothing: drop
+            self.messages_dropped += 1
+            return
+        self._unsent += _FRAME.pack(len(payload), self._index[topic], int(log_time_ns))
+        self._unsent += payload
         self.messages_sent += 1
-        if first:  # the first of a burst (one pump's messages) wakes the writer, once
-            self._ready.set()
+        self._write()
+
+    def _write(self) -> None:
+        """As much of what waits as the pipe takes now (never blocking)."""
+        try:
+            written = os.write(self._fd, self._unsent)
+        except BlockingIOError:
+            return
+        except OSError as exc:  # the SDK's process is gone
+            self.failure = self.failure or f"Foxglove live view: its process stopped ({exc})"
+            self._unsent.clear()
+            return
+        del self._unsent[:written]
 
     def publish(self, topic: str, value: dict[str, Any], log_time_ns: int) -> None:
         """A derived message, as JSON (NaN becomes null)."""
@@ -188,8 +204,14 @@ class FoxgloveLive:
         if self._closed:
             return
         self._closed = True
-        self._ready.set()
-        self._writer.join(timeout=30.0)
+        if self.failure is None:
+            os.set_blocking(self._fd, True)  # the rest, then the stop
+            self._unsent += _FRAME.pack(_STOP, 0, 0)
+            with contextlib.suppress(OSError):
+                while self._unsent:
+                    del self._unsent[: os.write(self._fd, self._unsent)]
+        with contextlib.suppress(OSError):
+            self._stdin.close()
         try:
             self._process.wait(timeout=30.0 + LINGER_S)
         except subprocess.TimeoutExpired:
@@ -214,25 +236,6 @@ class FoxgloveLive:
         except subprocess.TimeoutExpired:
             self._process.kill()
             self._process.wait(timeout=5.0)
-
-    def _write_all(self) -> None:
-        """Every waiting message to the SDK's process, in order, a burst in one write (one
-        wake-up of this thread per pump, not per message); then the stop."""
-        try:
-            while True:
-                self._ready.wait()
-                self._ready.clear()
-                with self._lock:
-                    burst, self._frames = self._frames, []
-                if burst:
-                    self._stdin.write(b"".join(burst))
-                    self._stdin.flush()
-                if self._closed and not self._frames:
-                    break
-            self._stdin.write(_FRAME.pack(_STOP, 0, 0))
-            self._stdin.close()
-        except (OSError, ValueError) as exc:  # the SDK's process is gone
-            self.failure = self.failure or f"Foxglove live view: its process stopped ({exc})"
 
     def _read_all(self) -> None:
         """What the SDK's process tells: subscriptions, a failure."""
@@ -324,4 +327,8 @@ def serve(stdin: IO[bytes], stdout: IO[bytes]) -> None:
 
 
 if __name__ == "__main__":
+    # below the session's priority: the SDK's wake-ups should not preempt the session's
+    # thread (which the simulator's 500 Hz controller thread waits on for the interpreter lock)
+    with contextlib.suppress(OSError):
+        os.nice(NICE)
     serve(sys.stdin.buffer, sys.stdout.buffer)

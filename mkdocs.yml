@@ -27,6 +27,7 @@ nav:
       - Protocol files: protocol-files.md
       - Analysis and the report: analysis.md
       - LabRecorder and XDF: labrecorder.md
+      - Watching live in Foxglove: foxglove.md
       - Designing a study: sweep.md
   - Devices:
       - Connecting the lab's exoskeleton: devices.md

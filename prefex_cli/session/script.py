@@ -289,7 +289,12 @@ def _session_target(script: StudyScript, familiarize: bool, continuing: bool) ->
         return _SessionTarget("already done", settings, done=tuple(chain.paths))
     out = _next_free(first)
     plan = prepare_resume(first, out, SessionOptions(), overwrite=False)
-    settings = replace(plan.settings, lsl=script.base.lsl, lsl_wait_s=script.base.lsl_wait_s)
+    settings = replace(
+        plan.settings,
+        lsl=script.base.lsl,
+        lsl_wait_s=script.base.lsl_wait_s,
+        foxglove=script.base.foxglove,
+    )
     return _SessionTarget(f"continuing {first} into {out}", settings, plan)
 
 

@@ -22,6 +22,21 @@ TELEMETRY_BLOCK_TOPIC = "/exo/telemetry_block"
 TELEMETRY_TOPIC = "/exo/telemetry"
 MOCAP_BLOCK_TOPIC = "/mocap/frames_block"
 MOCAP_TOPIC = "/mocap/frames"
+#: The copies (docs/session-format.md section 7): the metadata, every learning record and every
+#: answer-bearing event written a second time, alone in the next chunk, on a topic of its own
+#: (with the original's schema), so that a plain MCAP reader of the original topics sees each
+#: message once and prefex's reader takes a copy only when the original's chunk was lost.
+METADATA_COPY_TOPIC = "/prefex/metadata/copy"
+EVENTS_COPY_TOPIC = "/prefex/events/copy"
+LEARNING_COPY_TOPIC = "/prefex/learning/copy"
+#: copy topic -> the topic of its originals
+COPY_OF: dict[str, str] = {
+    METADATA_COPY_TOPIC: METADATA_TOPIC,
+    EVENTS_COPY_TOPIC: EVENTS_TOPIC,
+    LEARNING_COPY_TOPIC: LEARNING_TOPIC,
+}
+#: original topic -> the topic its copies are on
+COPY_TOPIC: dict[str, str] = {original: copy for copy, original in COPY_OF.items()}
 
 #: Name of the MCAP Metadata record (string values) that names the file's format and subject.
 METADATA_RECORD = "prefex"
@@ -359,6 +374,10 @@ CHANNELS: tuple[ChannelSpec, ...] = (
     ChannelSpec(TELEMETRY_TOPIC, "prefex.TelemetrySample", TELEMETRY_SAMPLE_SCHEMA),
     ChannelSpec(MOCAP_BLOCK_TOPIC, "prefex.MocapBlock", MOCAP_BLOCK_SCHEMA),
     ChannelSpec(MOCAP_TOPIC, "prefex.MocapFrame", MOCAP_SAMPLE_SCHEMA),
+    # the copies, after the original channels (their ids stay 1-7: scan.layout_channel)
+    ChannelSpec(METADATA_COPY_TOPIC, "prefex.Metadata", METADATA_SCHEMA),
+    ChannelSpec(EVENTS_COPY_TOPIC, "prefex.Event", EVENT_SCHEMA),
+    ChannelSpec(LEARNING_COPY_TOPIC, "prefex.Learning", LEARNING_SCHEMA),
 )
 
 

@@ -5,10 +5,13 @@ failed its CRC or did not decompress, or a record whose framing was broken. This
 what that cost the reader: how many chunks, how much telemetry (seconds of log time), and
 whether any answer was lost, e.g. ``1 chunk damaged: 0.9 s of telemetry, no answer lost``.
 
-An answer is lost when a learning record was in a damaged chunk and no copy of it survived
-(prefex writes each learning record twice, in two chunks; older files once). Known exactly
-when the chunk's message indexes could be read (the summary path); otherwise a comparison
-missing between the first and last learned in the file is lost.
+An answer is lost when a learning record, or an answer-bearing event (an answer, a changed
+answer, a validation result, the session's end), was in a damaged chunk and its copy did not
+survive either (prefex writes each of them twice, in two chunks, the copy on a copy topic;
+older files once). Known exactly when the chunks' message indexes could be read (the summary
+path: a lost message on a copy topic whose original is not there is an answer lost, and so is
+a lost learning record without its copy); otherwise a comparison, or a validation result,
+missing between the first and the last the file holds is lost.
 """
 
 from __future__ import annotations
@@ -16,16 +19,25 @@ from __future__ import annotations
 from collections.abc import Iterable
 from itertools import pairwise
 
-from .channels import EVENTS_TOPIC, LEARNING_TOPIC, TELEMETRY_BLOCK_TOPIC
+from .channels import (
+    EVENTS_COPY_TOPIC,
+    EVENTS_TOPIC,
+    LEARNING_COPY_TOPIC,
+    LEARNING_TOPIC,
+    TELEMETRY_BLOCK_TOPIC,
+)
 from .scan import Damage, FileScan
 
 #: A telemetry block's time when only one was lost: 50 samples at 500 Hz (prefex's blocks).
 BLOCK_NS = 100_000_000
 
 
-def damage_line(scan: FileScan, comparisons: Iterable[int]) -> str | None:
+def damage_line(
+    scan: FileScan, comparisons: Iterable[int], results: Iterable[int] = ()
+) -> str | None:
     """The cost of the damage ``scan`` found, given the comparisons whose learning records
-    survived; None when nothing was damaged."""
+    survived and the indexes of the validation results that did (their originals or their
+    copies); None when nothing was damaged."""
     if not scan.damage:
         return None
     chunks = [d for d in scan.damage if d.chunk]
@@ -33,34 +45,69 @@ def damage_line(scan: FileScan, comparisons: Iterable[int]) -> str | None:
         count = len(scan.damage)
         return f"{count} index record{'s' if count > 1 else ''} damaged: nothing lost"
     ids = {c.topic: i for i, c in scan.channels.items()}
-    lost_answers = _lost_answers(scan, chunks, ids.get(LEARNING_TOPIC), comparisons)
+    # a learning session's answer is in its learning record and in its answer event: one
+    lost_answers = max(
+        _lost_answers(scan, chunks, ids, comparisons), _lost_results(scan, chunks, ids, results)
+    )
     answers = (
         "no answer lost"
         if not lost_answers
         else f"{lost_answers} answer{'s' if lost_answers > 1 else ''} lost"
     )
     plural = "s" if len(chunks) > 1 else ""
-    events = _events(chunks, ids.get(EVENTS_TOPIC))
+    events = _events(scan, chunks, ids.get(EVENTS_TOPIC))
     return f"{len(chunks)} chunk{plural} damaged: {_telemetry(chunks, ids)}{events}, {answers}"
 
 
-def _events(chunks: list[Damage], events_id: int | None) -> str:
-    """ " and 4 events" when the chunks' message indexes say they held events."""
-    count = sum(len(d.lost.get(events_id, ())) for d in chunks if d.lost and events_id)
+def _events(scan: FileScan, chunks: list[Damage], events_id: int | None) -> str:
+    """ " and 4 events" when the chunks' message indexes say they held events that were not
+    recovered from their copies."""
+    survived = _times(scan, EVENTS_TOPIC)
+    count = sum(
+        sum(time not in survived for time in d.lost.get(events_id, ()))
+        for d in chunks
+        if d.lost and events_id
+    )
     return f" and {count} event{'s' if count > 1 else ''}" if count else ""
 
 
-def _lost_answers(
-    scan: FileScan, chunks: list[Damage], learning_id: int | None, comparisons: Iterable[int]
-) -> int:
-    survived = {time for time, _ in scan.messages.get(LEARNING_TOPIC, [])}
-    indexed = 0
+def _times(scan: FileScan, topic: str) -> set[int]:
+    return {time for time, _ in scan.messages.get(topic, [])}
+
+
+def _indexed(chunks: list[Damage], channel_ids: Iterable[int | None]) -> set[int]:
+    """The log times the chunks' message indexes say the channels had in them."""
+    times: set[int] = set()
     for damage in chunks:
-        if damage.lost is not None and learning_id is not None:
-            indexed += len(set(damage.lost.get(learning_id, ())) - survived)
-    learned = sorted(set(comparisons))
-    missing = len(set(range(learned[0], learned[-1] + 1)) - set(learned)) if learned else 0
-    return max(indexed, missing)
+        for channel_id in channel_ids:
+            if damage.lost is not None and channel_id is not None:
+                times.update(damage.lost.get(channel_id, ()))
+    return times
+
+
+def _gaps(numbers: Iterable[int]) -> int:
+    """How many numbers are missing between the first and the last."""
+    present = sorted(set(numbers))
+    return len(set(range(present[0], present[-1] + 1)) - set(present)) if present else 0
+
+
+def _lost_answers(
+    scan: FileScan, chunks: list[Damage], ids: dict[str, int], comparisons: Iterable[int]
+) -> int:
+    """Learning records lost with their copies (a lost original, or a lost copy, whose record
+    is not among those read)."""
+    lost = _indexed(chunks, (ids.get(LEARNING_TOPIC), ids.get(LEARNING_COPY_TOPIC)))
+    return max(len(lost - _times(scan, LEARNING_TOPIC)), _gaps(comparisons))
+
+
+def _lost_results(
+    scan: FileScan, chunks: list[Damage], ids: dict[str, int], results: Iterable[int]
+) -> int:
+    """Answer-bearing events lost with their copies: every such event has a copy, so a lost
+    copy whose original is not among the events read was an answer (a file written before the
+    copies says nothing here); and a validation result missing between the first and last."""
+    lost = _indexed(chunks, (ids.get(EVENTS_COPY_TOPIC),))
+    return max(len(lost - _times(scan, EVENTS_TOPIC)), _gaps(results))
 
 
 def _telemetry(chunks: list[Damage], ids: dict[str, int]) -> str:

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import orjson
 
 from ..errors import RecordError, SessionFileError
-from ..records.events import Event, event_from_message
+from ..records.events import Event, ValidationResult, event_from_message
 from ..records.session import (
     SESSION_FORMAT_VERSION,
     LearningRecord,
@@ -81,11 +81,17 @@ def records_from_scan(scan: FileScan) -> SessionRecords:
     salvage = scan.metadata.get(SALVAGE_RECORD, {})
     end_lost = not scan.complete or salvage.get("end_lost") == "true"
     learning = latest_per_comparison(_learning(scan))
-    damage = damage_line(scan, (r.comparison for r in learning)) or salvage.get("damage") or None
+    events = _events(scan)
+    results = (e.data.index for e in events if isinstance(e.data, ValidationResult))
+    damage = (
+        damage_line(scan, (r.comparison for r in learning), results)
+        or salvage.get("damage")
+        or None
+    )
     return SessionRecords(
         path=scan.path,
         metadata=metadata,
-        events=_events(scan),
+        events=events,
         learning=learning,
         damage=damage,
         truncated=end_lost,

@@ -21,7 +21,7 @@ from mcap.writer import CompressionType, Writer
 
 from .. import __version__
 from ..errors import SessionFileError
-from .channels import CHANNELS, LEARNING_TOPIC, SALVAGE_RECORD
+from .channels import CHANNELS, COPY_OF, LEARNING_TOPIC, SALVAGE_RECORD
 from .reader import read_records
 from .scan import FileScan, layout_channel, linear_records
 
@@ -139,18 +139,15 @@ def _rewrite(source: str, target: str, recovered: _Recovered) -> SalvageReport:
         header = recovered.header or Header(profile="", library="")
         writer.start(profile=header.profile, library=header.library)
         channels = _register(writer, recovered)  # old id -> (new id, topic)
-        last: dict[int, tuple[int, bytes]] = {}  # channel -> its last message (time, data)
         for record in recovered.records:
             if isinstance(record, Message) and record.channel_id in channels:
                 new_id, topic = channels[record.channel_id]
                 writer.add_message(
                     new_id, record.log_time, record.data, record.publish_time, record.sequence
                 )
-                if last.get(new_id) != (record.log_time, record.data):  # a copy counts once
-                    counts[topic] = counts.get(topic, 0) + 1
-                last[new_id] = (record.log_time, record.data)
+                counts[topic] = counts.get(topic, 0) + 1
                 times.append(record.log_time)
-                if topic == LEARNING_TOPIC:
+                if COPY_OF.get(topic, topic) == LEARNING_TOPIC:  # an original or its copy
                     comparisons.add(_comparison(record.data))
             elif isinstance(record, Metadata):
                 writer.add_metadata(record.name, dict(record.metadata))

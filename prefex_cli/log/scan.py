@@ -50,6 +50,7 @@ from mcap.records import (
 )
 
 from ..errors import SessionFileError
+from .channels import COPY_OF, COPY_TOPIC
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD = struct.Struct("<BQ")  # opcode, body length
@@ -73,8 +74,6 @@ _ZEROS = bytes(_WINDOW + 64)
 _KNOWN = {int(op) for op in Opcode}
 #: What reading damaged bytes raises (a size that overflows, a zstd frame that does not decode)
 _DAMAGE = (ValueError, OverflowError, MemoryError, zstandard.ZstdError)
-#: The topics prefex writes each message of twice (the copy alone in the next chunk).
-_COPIED = frozenset({"/prefex/metadata", "/prefex/learning"})
 
 
 @dataclass(frozen=True)
@@ -139,9 +138,9 @@ class FileScan:
     #: channel ids with messages but no Channel record (its chunk was damaged), named from
     #: prefex's channel layout
     undefined: set[int] = field(default_factory=set)
-    #: channel id -> its last message (log time, payload) in the linear scan: a copy of it is
-    #: counted and kept once
-    last_message: dict[int, tuple[int, bytes]] = field(default_factory=dict, repr=False)
+    #: original topic -> how many of its messages were taken from their copies (the
+    #: original's chunk was lost; docs/session-format.md section 7)
+    recovered: dict[str, int] = field(default_factory=dict)
 
     def topic_counts(self) -> dict[str, int]:
         """Messages per topic, every channel listed (0 when none survived)."""
@@ -154,20 +153,46 @@ class FileScan:
 def scan_file(path: str | Path, topics: frozenset[str] | None = None) -> FileScan:
     """Read ``path``; keep the payloads of ``topics`` (all when None) in file order.
 
+    A topic prefex writes copies of (the metadata, the learning records, the answer-bearing
+    events: channels.COPY_OF) gets, in log-time order, the copy of each of its messages whose
+    original was lost with its chunk (``recovered`` counts them); the copies themselves are
+    kept under their own topic when it is wanted (by name, or all topics).
     Raises SessionFileError for a missing, unreadable, empty or non-MCAP file.
     """
     name = str(path)
+    read = topics
+    if topics is not None:  # the copies of the wanted originals are read too (they are small)
+        read = topics | {COPY_TOPIC[t] for t in topics if t in COPY_TOPIC}
     with _open(name) as handle:
         size = handle.seek(0, io.SEEK_END)
         scan = FileScan(path=name, size_bytes=size)
         try:
-            if _scan_summary(handle, scan, topics):
-                return scan
-            scan = FileScan(path=name, size_bytes=size)
-            _scan_linear(handle, scan, topics)
+            if not _scan_summary(handle, scan, read):
+                scan = FileScan(path=name, size_bytes=size)
+                _scan_linear(handle, scan, read)
         except OSError as exc:
             raise SessionFileError(name, f"cannot be read: {exc.strerror}") from None
+    _take_copies(scan, topics)
     return scan
+
+
+def _take_copies(scan: FileScan, topics: frozenset[str] | None) -> None:
+    """Add to each copied topic the copies whose original is not there (its chunk was lost).
+    A copy is identical to its original (the same log time and payload): an original that was
+    read makes its copy redundant, whatever the order the chunks were read in."""
+    for copy, original in COPY_OF.items():
+        asked = topics is None or copy in topics
+        copies = scan.messages.get(copy, []) if asked else scan.messages.pop(copy, [])
+        if not copies or (topics is not None and original not in topics):
+            continue
+        kept = scan.messages.get(original, [])
+        present = set(kept)
+        missing = [message for message in copies if message not in present]
+        if missing:
+            merged = kept + missing
+            merged.sort(key=lambda message: message[0])  # stable: file order at equal times
+            scan.messages[original] = merged
+            scan.recovered[original] = len(missing)
 
 
 # -- identifying a file in a few small reads --------------------------------------------------
@@ -299,9 +324,7 @@ def _scan_summary(handle: BinaryIO, scan: FileScan, topics: frozenset[str] | Non
             )
             continue
         scan.metadata[record.name] = dict(record.metadata)
-    wanted = {i: c.topic for i, c in scan.channels.items() if topics is None or c.topic in topics}
-    # the channels prefex writes copies on are decoded to count them once (they are small)
-    decoded = {i: c.topic for i, c in scan.channels.items() if c.topic in _COPIED} | wanted
+    decoded = {i: c.topic for i, c in scan.channels.items() if topics is None or c.topic in topics}
     kept: dict[str, list[tuple[int, bytes]]] = {}
     decompressor = zstandard.ZstdDecompressor()
     counts = dict(summary.statistics.channel_message_counts)
@@ -328,12 +351,10 @@ def _scan_summary(handle: BinaryIO, scan: FileScan, topics: frozenset[str] | Non
             )
             continue
         for channel_id, log_time, payload, *_ in content.messages:
-            messages = kept.setdefault(decoded[channel_id], [])
-            if not messages or messages[-1] != (log_time, payload):  # a copy is kept once
-                messages.append((log_time, payload))
-    for channel_id, topic in decoded.items():  # what was read, copies once, damage not
+            kept.setdefault(decoded[channel_id], []).append((log_time, payload))
+    for channel_id, topic in decoded.items():  # what was read, damage not
         counts[channel_id] = len(kept.get(topic, ()))
-    scan.messages = {topic: kept[topic] for topic in wanted.values() if topic in kept}
+    scan.messages = kept
     scan.counts = counts
     if any(counts.values()):
         scan.first_log_time_ns = summary.statistics.message_start_time
@@ -708,11 +729,8 @@ def _merge(content: _ChunkContent, scan: FileScan, topics: frozenset[str] | None
         scan.schemas.setdefault(schema.id, _schema(schema))
     for channel in content.channels:
         scan.channels.setdefault(channel.id, _channel(channel))
-    counts, messages, previous = scan.counts, scan.messages, scan.last_message
+    counts, messages = scan.counts, scan.messages
     for channel_id, log_time, payload, *_ in content.messages:
-        if previous.get(channel_id) == (log_time, payload):
-            continue  # the copy of the message before it (the metadata, a learning record)
-        previous[channel_id] = (log_time, payload)
         counts[channel_id] = counts.get(channel_id, 0) + 1
         known = scan.channels.get(channel_id)
         if known is None:  # its Channel record was lost: kept by id, for the reader to name

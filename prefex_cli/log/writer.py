@@ -6,14 +6,18 @@ record (then fsync'ed: an answer survives a power cut), and whenever ``flush_int
 time (``monotonic``) has passed since the last flush, checked on every write. A kill -9 loses at
 most the last interval of telemetry; the reader and salvage recover every completed chunk.
 
-Damage: the metadata message and every learning record are written twice, the copy alone in
-the chunk right after the original's (docs/session-format.md section 7). Any one chunk can be
-lost to a flipped bit and every answer survives; the readers skip a damaged chunk and go on.
-Why copies rather than "each record carries the answers so far": a copy is the whole record
-(the belief, the stop decision a resume reads), needs no new field and no new reading code (a
-reader keeps the latest record per comparison, and the copy is identical), older prefex reads
-such files unchanged, and the last answer is protected as well as the others. It costs about
-1 % of a session file (12 records of a few KB compressed).
+Damage: the metadata message, every learning record and every answer-bearing event (``answer``,
+``answer_changed``, ``validation_result``, ``session_end``: ANSWER_EVENTS) are written twice:
+the copy alone in the chunk right after the original's, on the original's copy topic
+(``/prefex/learning/copy`` and so on; docs/session-format.md section 7). Any one chunk can be
+lost to a flipped bit and every answer survives, in a learning file and in a validation file;
+the readers skip a damaged chunk and go on, and take a copy only when its original was lost.
+The copies are on topics of their own so that a plain MCAP reader (the Foxglove app, the mcap
+CLI, a lab's script) sees each record once on the original topics. Why copies rather than
+"each record carries the answers so far": a copy is the whole record (the belief, the stop
+decision a resume reads), needs no new field, older prefex reads such files unchanged (it
+ignores topics it does not read), and the last answer is protected as well as the others. It
+costs about 1 % of a session file (12 records of a few KB compressed).
 
 Write failures: the first OSError (a full disk, a file-size limit, an I/O error) raises one
 :class:`~prefex_cli.errors.SessionWriteError` naming the file; from then on the writer is
@@ -38,12 +42,13 @@ from mcap.writer import CompressionType, Writer
 from .. import __version__
 from ..errors import SessionFileError, SessionWriteError, UsageError
 from ..failpoints import failpoint
-from ..records.events import EventData, event_message
+from ..records.events import KIND_OF, EventData, EventKind, event_message
 from ..records.session import SESSION_FORMAT_VERSION, LearningRecord, SessionMetadata
 from ..records.telemetry import MocapBlock, TelemetryBlock
 from .blocks import BlockEncoder, Message, mocap_columns, telemetry_columns
 from .channels import (
     CHANNELS,
+    COPY_TOPIC,
     EVENTS_TOPIC,
     LEARNING_TOPIC,
     METADATA_RECORD,
@@ -54,6 +59,17 @@ from .channels import (
     TELEMETRY_BLOCK_TOPIC,
     TELEMETRY_TOPIC,
     library_string,
+)
+
+#: The events that carry an answer (a learning session's answers; a validation's results and
+#: its outcome): each is written twice, as the learning records are.
+ANSWER_EVENTS = frozenset(
+    {
+        EventKind.ANSWER,
+        EventKind.ANSWER_CHANGED,
+        EventKind.VALIDATION_RESULT,
+        EventKind.SESSION_END,
+    }
 )
 
 _OPTIONS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
@@ -158,10 +174,16 @@ class SessionWriter:
     # -- what the session writes ---------------------------------------------------------
 
     def event(self, data: EventData, time_ns: int, device_time_s: float | None = None) -> None:
-        """One event (docs/session-format.md lists the kinds and their data)."""
+        """One event (docs/session-format.md lists the kinds and their data). An answer-bearing
+        event (ANSWER_EVENTS) is flushed, copied alone into the next chunk, and fsync'ed."""
         payload = encode_json(event_message(data, device_time_s), f"the {type(data).__name__}")
-        self._add_checked(EVENTS_TOPIC, [(int(time_ns), payload)])
-        self._maybe_flush()
+        message = [(int(time_ns), payload)]
+        self._add_checked(EVENTS_TOPIC, message)
+        if KIND_OF.get(type(data)) in ANSWER_EVENTS:
+            self.flush()
+            self._add_copy(EVENTS_TOPIC, message, sync=True)
+        else:
+            self._maybe_flush()
 
     def learning(self, record: LearningRecord, time_ns: int) -> None:
         """The belief after an answer; flushed and fsync'ed before returning."""
@@ -248,10 +270,10 @@ class SessionWriter:
             self.flush()
 
     def _add_copy(self, topic: str, messages: list[Message], sync: bool = False) -> None:
-        """The same messages again, alone in the next chunk (flushed): one damaged chunk never
-        costs the metadata or an answer. The copy has the original's log time, so a reader
-        keeps one (the latest per comparison of identical records is either)."""
-        self._add_checked(topic, messages)
+        """The same messages again on ``topic``'s copy topic, alone in the next chunk (flushed):
+        one damaged chunk never costs the metadata or an answer. The copy has the original's
+        log time and payload, so the reader knows which original it stands for."""
+        self._add_checked(COPY_TOPIC[topic], messages)
         with self._writing():
             self._writer.flush()
             if sync:

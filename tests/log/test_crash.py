@@ -83,9 +83,10 @@ def test_salvage_rewrites_a_cut_file_into_a_finished_one(
         summary = make_reader(stream).get_summary()
     assert summary is not None and summary.statistics is not None
     assert report.messages == {topic: count for topic, count in inspect_file(out).channels if count}
-    # the file holds a copy of the metadata and of each learning record; each counts once
-    once = summary.statistics.message_count - (1 + 2)
+    # every message is rewritten, the copies on their topics (/prefex/learning/copy ...) too
+    once = summary.statistics.message_count
     assert sum(report.messages.values()) == once
+    assert report.messages["/prefex/learning/copy"] == report.messages["/prefex/learning"] == 2
     assert report.summary() == (
         f"Recovered {once} messages ({report.duration_s:.1f} s, "
         f"2 answered comparisons) from {cut} into {out}; its end was lost (the writer did "

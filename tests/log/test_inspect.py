@@ -42,15 +42,22 @@ def _head(path: Path, duration_s: float, state: str, answered: int, preferred: i
     ]
 
 
-def _channels(events: int, learning: int, blocks: int, samples: int, frames: int) -> list[str]:
+def _channels(
+    events: int, learning: int, blocks: int, samples: int, frames: int, copied: int
+) -> list[str]:
+    """The channel lines; ``copied``: the answer-bearing events, each copied on its own topic
+    as the metadata and every learning record are."""
     return [
-        "  /prefex/metadata            1 messages",
-        f"  /prefex/events          {events:>5} messages",
-        f"  /prefex/learning        {learning:>5} messages",
-        f"  /exo/telemetry_block    {blocks:>5} messages",
-        f"  /exo/telemetry          {samples:>5} messages",
-        f"  /mocap/frames_block     {frames:>5} messages",
-        f"  /mocap/frames           {samples:>5} messages",
+        "  /prefex/metadata             1 messages",
+        f"  /prefex/events           {events:>5} messages",
+        f"  /prefex/learning         {learning:>5} messages",
+        f"  /exo/telemetry_block     {blocks:>5} messages",
+        f"  /exo/telemetry           {samples:>5} messages",
+        f"  /mocap/frames_block      {frames:>5} messages",
+        f"  /mocap/frames            {samples:>5} messages",
+        "  /prefex/metadata/copy        1 messages",
+        f"  /prefex/events/copy      {copied:>5} messages",
+        f"  /prefex/learning/copy    {learning:>5} messages",
     ]
 
 
@@ -67,7 +74,7 @@ def test_inspect_a_finished_file(small_file: Path) -> None:
     assert result.exit_code == 0, result.output
     assert result.output.splitlines() == [
         *_head(small_file, 18.0, "complete", 3, 3),
-        *_channels(29, 3, 180, 450, 39),
+        *_channels(29, 3, 180, 450, 39, 4),  # 3 answers and the session's end
         *ANSWERS,
     ]
 
@@ -83,7 +90,7 @@ def test_inspect_a_file_cut_by_a_crash(tmp_path: Path, small_session: Written) -
     )
     assert result.output.splitlines() == [
         *_head(path, 12.0, state, 2, 4),
-        *_channels(19, 2, 120, 300, 26),
+        *_channels(19, 2, 120, 300, 26, 2),  # 2 answers
         *ANSWERS[:3],
     ]
 
@@ -124,8 +131,8 @@ def test_inspect_a_validation_file(tmp_path: Path) -> None:
         f"Preferred:   {PREFERRED[3]}",
         "Channels:",
         *[
-            line if "/prefex/events" not in line else "  /prefex/events              4 messages"
-            for line in _channels(0, 0, 0, 0, 0)
+            line if "/prefex/events " not in line else "  /prefex/events               4 messages"
+            for line in _channels(0, 0, 0, 0, 0, 3)  # 2 results and the session's end
         ],
         "Validation:",
         "  peak_torques +: A, preferred chosen",

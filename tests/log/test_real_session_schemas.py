@@ -15,6 +15,7 @@ import pytest
 
 from prefex_cli.log.channels import (
     CHANNELS,
+    LEARNING_COPY_TOPIC,
     LEARNING_TOPIC,
     TELEMETRY_BLOCK_TOPIC,
     TELEMETRY_TOPIC,
@@ -46,8 +47,9 @@ def test_every_message_of_every_channel_validates(real_files: list[Path]) -> Non
         for channel in scan.channels.values():
             schema = json.loads(scan.schemas[channel.schema_id].data)
             messages = scan.messages.get(channel.topic, [])
-            # a validation file learns nothing: its learning channel is declared, and empty
-            assert messages or channel.topic == LEARNING_TOPIC, (path.name, channel.topic)
+            # a validation file learns nothing: its learning channels are declared, and empty
+            learning = (LEARNING_TOPIC, LEARNING_COPY_TOPIC)
+            assert messages or channel.topic in learning, (path.name, channel.topic)
             problems = [
                 f"{path.name} {channel.topic} message {number}: {error}"
                 for number, (_, payload) in enumerate(messages)

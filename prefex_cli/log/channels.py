@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..records.base import frozen
+from ..records.events import EventKind
 from ..records.features import FEATURE_NAMES
 from ..records.session import SESSION_FORMAT_VERSION
 
@@ -37,6 +38,16 @@ COPY_OF: dict[str, str] = {
 }
 #: original topic -> the topic its copies are on
 COPY_TOPIC: dict[str, str] = {original: copy for copy, original in COPY_OF.items()}
+#: The events that carry an answer (a learning session's answers; a validation's results and
+#: its outcome): each is copied, as the learning records are.
+ANSWER_EVENTS = frozenset(
+    {
+        EventKind.ANSWER,
+        EventKind.ANSWER_CHANGED,
+        EventKind.VALIDATION_RESULT,
+        EventKind.SESSION_END,
+    }
+)
 
 #: Name of the MCAP Metadata record (string values) that names the file's format and subject.
 METADATA_RECORD = "prefex"

@@ -16,10 +16,14 @@ missing between the first and the last the file holds is lost.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable
 from itertools import pairwise
 
+import orjson
+
 from .channels import (
+    ANSWER_EVENTS,
     EVENTS_COPY_TOPIC,
     EVENTS_TOPIC,
     LEARNING_COPY_TOPIC,
@@ -62,12 +66,11 @@ def damage_line(
 def _events(scan: FileScan, chunks: list[Damage], events_id: int | None) -> str:
     """ " and 4 events" when the chunks' message indexes say they held events that were not
     recovered from their copies."""
-    survived = _times(scan, EVENTS_TOPIC)
-    count = sum(
-        sum(time not in survived for time in d.lost.get(events_id, ()))
-        for d in chunks
-        if d.lost and events_id
+    lost = Counter(
+        time for d in chunks if d.lost and events_id for time in d.lost.get(events_id, ())
     )
+    lost.subtract(scan.recovered.get(EVENTS_TOPIC, ()))  # several events share a log time
+    count = sum(n for n in lost.values() if n > 0)
     return f" and {count} event{'s' if count > 1 else ''}" if count else ""
 
 
@@ -85,10 +88,14 @@ def _indexed(chunks: list[Damage], channel_ids: Iterable[int | None]) -> set[int
     return times
 
 
-def _gaps(numbers: Iterable[int]) -> int:
-    """How many numbers are missing between the first and the last."""
+def _gaps(numbers: Iterable[int], first: int | None = None) -> int:
+    """How many numbers are missing between the first (``first``, else the lowest present)
+    and the last present."""
     present = sorted(set(numbers))
-    return len(set(range(present[0], present[-1] + 1)) - set(present)) if present else 0
+    if not present:
+        return 0
+    start = present[0] if first is None else first
+    return len(set(range(start, present[-1] + 1)) - set(present))
 
 
 def _lost_answers(
@@ -106,8 +113,28 @@ def _lost_results(
     """Answer-bearing events lost with their copies: every such event has a copy, so a lost
     copy whose original is not among the events read was an answer (a file written before the
     copies says nothing here); and a validation result missing between the first and last."""
-    lost = _indexed(chunks, (ids.get(EVENTS_COPY_TOPIC),))
-    return max(len(lost - _times(scan, EVENTS_TOPIC)), _gaps(results))
+    lost = Counter(
+        time
+        for d in chunks
+        if d.lost and EVENTS_COPY_TOPIC in ids
+        for time in d.lost.get(ids[EVENTS_COPY_TOPIC], ())
+    )
+    lost.subtract(_answer_times(scan))  # an answer-bearing original read: its copy is spare
+    # a validation file holds all its results, numbered from 0 (it is never resumed)
+    return max(sum(n for n in lost.values() if n > 0), _gaps(results, first=0))
+
+
+def _answer_times(scan: FileScan) -> list[int]:
+    """The log times of the answer-bearing events read (originals, or copies taken)."""
+    times = []
+    for time, payload in scan.messages.get(EVENTS_TOPIC, []):
+        try:
+            kind = orjson.loads(payload).get("kind")
+        except (orjson.JSONDecodeError, AttributeError):
+            continue  # the reader reports a corrupt record
+        if kind in ANSWER_EVENTS:  # a StrEnum: equal to its name
+            times.append(time)
+    return times
 
 
 def _telemetry(chunks: list[Damage], ids: dict[str, int]) -> str:

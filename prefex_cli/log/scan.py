@@ -138,9 +138,9 @@ class FileScan:
     #: channel ids with messages but no Channel record (its chunk was damaged), named from
     #: prefex's channel layout
     undefined: set[int] = field(default_factory=set)
-    #: original topic -> how many of its messages were taken from their copies (the
+    #: original topic -> the log times of its messages taken from their copies (the
     #: original's chunk was lost; docs/session-format.md section 7)
-    recovered: dict[str, int] = field(default_factory=dict)
+    recovered: dict[str, list[int]] = field(default_factory=dict)
 
     def topic_counts(self) -> dict[str, int]:
         """Messages per topic, every channel listed (0 when none survived)."""
@@ -155,7 +155,7 @@ def scan_file(path: str | Path, topics: frozenset[str] | None = None) -> FileSca
 
     A topic prefex writes copies of (the metadata, the learning records, the answer-bearing
     events: channels.COPY_OF) gets, in log-time order, the copy of each of its messages whose
-    original was lost with its chunk (``recovered`` counts them); the copies themselves are
+    original was lost with its chunk (``recovered`` has their times); the copies themselves are
     kept under their own topic when it is wanted (by name, or all topics).
     Raises SessionFileError for a missing, unreadable, empty or non-MCAP file.
     """
@@ -192,7 +192,7 @@ def _take_copies(scan: FileScan, topics: frozenset[str] | None) -> None:
             merged = kept + missing
             merged.sort(key=lambda message: message[0])  # stable: file order at equal times
             scan.messages[original] = merged
-            scan.recovered[original] = len(missing)
+            scan.recovered[original] = [log_time for log_time, _ in missing]
 
 
 # -- identifying a file in a few small reads --------------------------------------------------

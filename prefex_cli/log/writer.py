@@ -42,11 +42,12 @@ from mcap.writer import CompressionType, Writer
 from .. import __version__
 from ..errors import SessionFileError, SessionWriteError, UsageError
 from ..failpoints import failpoint
-from ..records.events import KIND_OF, EventData, EventKind, event_message
+from ..records.events import KIND_OF, EventData, event_message
 from ..records.session import SESSION_FORMAT_VERSION, LearningRecord, SessionMetadata
 from ..records.telemetry import MocapBlock, TelemetryBlock
 from .blocks import BlockEncoder, Message, mocap_columns, telemetry_columns
 from .channels import (
+    ANSWER_EVENTS,
     CHANNELS,
     COPY_TOPIC,
     EVENTS_TOPIC,
@@ -59,17 +60,6 @@ from .channels import (
     TELEMETRY_BLOCK_TOPIC,
     TELEMETRY_TOPIC,
     library_string,
-)
-
-#: The events that carry an answer (a learning session's answers; a validation's results and
-#: its outcome): each is written twice, as the learning records are.
-ANSWER_EVENTS = frozenset(
-    {
-        EventKind.ANSWER,
-        EventKind.ANSWER_CHANGED,
-        EventKind.VALIDATION_RESULT,
-        EventKind.SESSION_END,
-    }
 )
 
 _OPTIONS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS

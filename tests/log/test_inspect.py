@@ -88,11 +88,14 @@ def test_inspect_a_file_cut_by_a_crash(tmp_path: Path, small_session: Written) -
         "truncated: the writer did not finish the file (a crash?); everything up to the "
         "last flush was read"
     )
-    assert result.output.splitlines() == [
-        *_head(path, 12.0, state, 2, 4),
-        *_channels(19, 2, 120, 300, 26, 2),  # 2 answers
-        *ANSWERS[:3],
-    ]
+    assert (
+        result.output.splitlines()
+        == [
+            *_head(path, 12.0, state, 2, 4),
+            *_channels(19, 2, 120, 300, 26, 2),  # 2 answers
+            *ANSWERS[:3],
+        ]
+    )
 
 
 def test_inspect_errors_are_one_line(tmp_path: Path) -> None:

@@ -1,21 +1,29 @@
 """Fault injection: one bit flipped in a finished or a crashed session file costs no answer and
 at most one chunk of telemetry.
 
-Four files: two finished (a real ``prefex session --fast`` of protocols/demo.yaml, whose chunks
-are the writer's 1 MB; a synthetic 12-comparison session flushed once a second of session
-time, as a real-time session is) and two crashed (each of those cut inside a chunk at about two
-thirds, as a kill -9 leaves a file). Each trial flips one random bit (uniform over the file's
-bytes, plus a few in its first and last kilobyte, where the header, the metadata record, the
-summary and the footer are) and reads the file as prefex's commands do:
+Six files: three finished (a real ``prefex session --fast`` of protocols/demo.yaml, whose
+chunks are the writer's 1 MB; a synthetic 12-comparison session flushed once a second of
+session time, as a real-time session is; a real ``prefex validate --fast`` of that session,
+whose answers are ``validation_result`` events) and three crashed (each of those cut inside a
+chunk at about two thirds, as a kill -9 leaves a file). Each trial flips one random bit
+(uniform over the file's bytes, plus a few in its first and last kilobyte, where the header,
+the metadata record, the summary and the footer are) and reads the file as prefex's commands do:
 
 * the records (``prefex inspect``, validate, analyze): every learning record (the answer, its
-  comparison and pair, and the belief after it: what a resume replays) must equal the
-  undamaged file's;
+  comparison and pair, and the belief after it: what a resume replays) and every
+  answer-bearing event (``answer``, ``answer_changed``, ``validation_result``,
+  ``session_end``) must equal the undamaged file's;
 * the telemetry blocks: at most one chunk's worth may be missing;
 * for a crashed file, also the salvage a ``--resume`` makes: every answer still there;
 * the scan may report at most one damaged chunk.
 
-Prints a table (one row per file) and ends with one line of JSON. ``--quick``: 48 flips.
+Random flips seldom land in the small chunks that hold an answer, so each file also gets one
+flip ("aimed") in the middle of every chunk holding an answer or its copy: each chunk with a
+message on ``/prefex/learning/copy`` or ``/prefex/events/copy`` (the copy is alone in its
+chunk), and the chunk before it (the original's), as the finished file's chunk index gives them
+(a crashed file: those before its cut).
+
+Prints a table (one row per file) and ends with one line of JSON. ``--quick``: 72 flips.
 """
 
 from __future__ import annotations
@@ -32,17 +40,25 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mcap.reader import make_reader
 from zstandard import ZstdDecompressor
 
-from prefex_cli.log.channels import TELEMETRY_BLOCK_TOPIC
+from prefex_cli.log.channels import (
+    ANSWER_EVENTS,
+    EVENTS_COPY_TOPIC,
+    LEARNING_COPY_TOPIC,
+    TELEMETRY_BLOCK_TOPIC,
+)
 from prefex_cli.log.reader import read_records
 from prefex_cli.log.salvage import salvage
 from prefex_cli.log.scan import FileScan, _ChunkContent, _linear_records, scan_file
+from prefex_cli.records.events import EventKind
 from prefex_cli.records.session import SessionRecords
 from tests.support.synthetic_log import SyntheticPlan, write_synthetic_session
 
 REPO = Path(__file__).resolve().parents[1]
 TELEMETRY = frozenset({TELEMETRY_BLOCK_TOPIC})
+LEARNING_COPY, EVENTS_COPY = LEARNING_COPY_TOPIC, EVENTS_COPY_TOPIC
 
 
 @dataclass
@@ -52,7 +68,9 @@ class Subject:
     name: str
     data: bytes
     crashed: bool
-    answers: tuple = ()
+    whole: bytes = b""  # the finished file it was cut from (itself when finished)
+    answers: tuple = ()  # the learning records and the answer-bearing events
+    answer_count: int = 0  # the answers: learning records, or a validation's results
     blocks: int = 0
     max_chunk_blocks: int = 0  # the most telemetry blocks one chunk holds
 
@@ -60,6 +78,7 @@ class Subject:
 @dataclass
 class Tally:
     flips: int = 0
+    aimed: int = 0  # of the flips, those in a chunk holding an answer or its copy
     answers_lost: int = 0  # flips that lost at least one answer
     over_one_chunk: int = 0  # flips that cost more than one chunk of telemetry
     errors: int = 0  # flips after which the file did not read at all
@@ -84,6 +103,15 @@ def _fast_session(folder: Path) -> bytes:
     return out.read_bytes()
 
 
+def _fast_validation(folder: Path) -> bytes:
+    """A real validation of the fast session (made first by _fast_session), as a lab runs it."""
+    out = folder / "demo-val.mcap"
+    command = [sys.executable, "-m", "prefex_cli", "validate", str(folder / "demo.mcap")]
+    command += ["--exo", "sim", "--participant", "sim:linear", "--fast"]
+    subprocess.run([*command, "--out", str(out)], check=True, capture_output=True, cwd=folder)
+    return out.read_bytes()
+
+
 def _synthetic(comparisons: int) -> bytes:
     plan = SyntheticPlan(comparisons=comparisons, trial_s=10.0, gap_s=2.0, answer_s=2.0)
     stream = io.BytesIO()
@@ -99,7 +127,10 @@ def _cut(data: bytes) -> bytes:
 def _reference(subject: Subject, folder: Path) -> None:
     path = folder / f"{subject.name}.mcap"
     path.write_bytes(subject.data)
-    subject.answers = _answers(read_records(path))
+    records = read_records(path)
+    subject.answers = _answers(records)
+    results = sum(e.kind == EventKind.VALIDATION_RESULT for e in records.events)
+    subject.answer_count = len(records.learning) + results
     whole = scan_file(path, TELEMETRY)
     subject.blocks = len(whole.messages.get(TELEMETRY_BLOCK_TOPIC, []))
     block_id = next(i for i, c in whole.channels.items() if c.topic == TELEMETRY_BLOCK_TOPIC)
@@ -113,8 +144,27 @@ def _reference(subject: Subject, folder: Path) -> None:
 
 def _answers(records: SessionRecords) -> tuple:
     """What a resume replays and analysis decides with: each learning record's comparison,
-    pair and answer, and the belief it recorded (the whole record)."""
-    return tuple(records.learning)
+    pair and answer, and the belief it recorded (the whole record); and every answer-bearing
+    event (a validation file's answers are its ``validation_result`` events, its outcome the
+    ``session_end``)."""
+    events = tuple(e for e in records.events if e.kind in ANSWER_EVENTS)
+    return (*records.learning, *events)
+
+
+def _aimed(whole: bytes, size: int) -> list[int]:
+    """The middle of each chunk of ``whole`` (a finished file) holding a copy of an answer (a
+    learning record, an answer-bearing event), and of the chunk before it, that ends before
+    ``size``."""
+    summary = make_reader(io.BytesIO(whole)).get_summary()
+    assert summary is not None
+    copies = {i for i, c in summary.channels.items() if c.topic in (LEARNING_COPY, EVENTS_COPY)}
+    indexes = summary.chunk_indexes
+    aimed: set[int] = set()
+    for k, index in enumerate(indexes):
+        if index.message_index_offsets.keys() & copies:
+            aimed.update(i for i in (k - 1, k) if i >= 0)
+    ends = [(i.chunk_start_offset, i.chunk_start_offset + i.chunk_length) for i in indexes]
+    return [(a + b) // 2 for a, b in (ends[k] for k in sorted(aimed)) if b <= size]
 
 
 def _offsets(size: int, count: int, rng: random.Random) -> list[int]:
@@ -164,7 +214,7 @@ def _shape(line: str) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="48 flips (under 30 s)")
+    parser.add_argument("--quick", action="store_true", help="72 flips (about a minute)")
     parser.add_argument("--flips", type=int, default=None, help="flips per file")
     parser.add_argument("--seed", type=int, default=25)
     args = parser.parse_args()
@@ -173,12 +223,15 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as name:
         folder = Path(name)
         fast = _fast_session(folder)
+        validation = _fast_validation(folder)
         synthetic = _synthetic(6 if args.quick else 12)
         subjects = [
-            Subject("finished-fast", fast, crashed=False),
-            Subject("finished-realtime", synthetic, crashed=False),
-            Subject("crashed-fast", _cut(fast), crashed=True),
-            Subject("crashed-realtime", _cut(synthetic), crashed=True),
+            Subject("finished-fast", fast, crashed=False, whole=fast),
+            Subject("finished-realtime", synthetic, crashed=False, whole=synthetic),
+            Subject("finished-validation", validation, crashed=False, whole=validation),
+            Subject("crashed-fast", _cut(fast), crashed=True, whole=fast),
+            Subject("crashed-realtime", _cut(synthetic), crashed=True, whole=synthetic),
+            Subject("crashed-validation", _cut(validation), crashed=True, whole=validation),
         ]
         tallies = {}
         for subject in subjects:
@@ -187,16 +240,20 @@ def main() -> None:
             start = time.perf_counter()
             for offset in _offsets(len(subject.data), per_file, rng):
                 _trial(subject, offset, rng.randrange(8), folder, tally)
+            for offset in _aimed(subject.whole, len(subject.data)):
+                tally.aimed += 1
+                _trial(subject, offset, rng.randrange(8), folder, tally)
             tally.seconds = time.perf_counter() - start
             tallies[subject.name] = (subject, tally)
     print(
-        f"{'file':<18} {'MB':>5} {'answers':>7} {'flips':>5} {'lost':>4} {'>1 chunk':>8} "
+        f"{'file':<19} {'MB':>5} {'answers':>7} {'flips':>5} {'aimed':>5} {'lost':>4} "
+        f"{'>1 chunk':>8} "
         f"{'errors':>6} {'salvage lost':>12} {'blocks lost (per chunk)':>23} {'s':>5}"
     )
     for name, (subject, tally) in tallies.items():
         print(
-            f"{name:<18} {len(subject.data) / 1e6:>5.1f} {len(subject.answers):>7} "
-            f"{tally.flips:>5} {tally.answers_lost:>4} {tally.over_one_chunk:>8} "
+            f"{name:<19} {len(subject.data) / 1e6:>5.1f} {subject.answer_count:>7} "
+            f"{tally.flips:>5} {tally.aimed:>5} {tally.answers_lost:>4} {tally.over_one_chunk:>8} "
             f"{tally.errors:>6} {tally.salvage_lost if subject.crashed else '-':>12} "
             f"{tally.worst_blocks_lost:>15} ({subject.max_chunk_blocks:>5}) {tally.seconds:>5.1f}"
         )
@@ -208,6 +265,7 @@ def main() -> None:
         print(f"  {count:>4}  {line}")
     totals = {
         "flips": sum(t.flips for _, t in tallies.values()),
+        "aimed": sum(t.aimed for _, t in tallies.values()),
         "answers_lost": sum(t.answers_lost for _, t in tallies.values()),
         "over_one_chunk": sum(t.over_one_chunk for _, t in tallies.values()),
         "errors": sum(t.errors for _, t in tallies.values()),
@@ -215,8 +273,9 @@ def main() -> None:
         "files": {
             name: {
                 "bytes": len(s.data),
-                "answers": len(s.answers),
+                "answers": s.answer_count,
                 "flips": t.flips,
+                "aimed": t.aimed,
                 "answers_lost": t.answers_lost,
                 "over_one_chunk": t.over_one_chunk,
                 "errors": t.errors,

@@ -13,7 +13,13 @@ from pathlib import Path
 import orjson
 import pytest
 
-from prefex_cli.log.channels import CHANNELS, EVENTS_TOPIC, LEARNING_TOPIC, METADATA_RECORD
+from prefex_cli.log.channels import (
+    CHANNELS,
+    COPY_OF,
+    EVENTS_TOPIC,
+    LEARNING_TOPIC,
+    METADATA_RECORD,
+)
 from prefex_cli.log.reader import read_metadata
 from prefex_cli.log.scan import scan_file
 from prefex_cli.records.session import SESSION_FORMAT_VERSION
@@ -34,7 +40,9 @@ def test_the_samples_are_the_six_demo_subjects() -> None:
 def test_every_sample_validates_against_this_prefexs_schemas(path: Path) -> None:
     scan = scan_file(path)
     assert scan.complete, path.name
-    assert {c.topic for c in scan.channels.values()} == set(SPECS)
+    topics = {c.topic for c in scan.channels.values()}
+    # the copy channels (docs/session-format.md section 7) are optional: the samples predate them
+    assert set(SPECS) - COPY_OF.keys() <= topics <= set(SPECS), path.name
     problems = []
     for channel in scan.channels.values():
         spec = SPECS[channel.topic]

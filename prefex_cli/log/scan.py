@@ -52,6 +52,9 @@ from mcap.records import (
 from ..errors import SessionFileError
 from .channels import COPY_OF, COPY_TOPIC
 
+#: The topics whose messages' sequence numbers are kept: the copied ones and their copies
+_SEQUENCED = frozenset(COPY_OF) | frozenset(COPY_OF.values())
+
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD = struct.Struct("<BQ")  # opcode, body length
 _MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
@@ -141,6 +144,9 @@ class FileScan:
     #: original topic -> the log times of its messages taken from their copies (the
     #: original's chunk was lost; docs/session-format.md section 7)
     recovered: dict[str, list[int]] = field(default_factory=dict)
+    #: the copied topics and their copies (_SEQUENCED): the sequence number of each message
+    #: kept, in the order of ``messages`` (a copy carries its original's)
+    sequences: dict[str, list[int]] = field(default_factory=dict, repr=False)
 
     def topic_counts(self) -> dict[str, int]:
         """Messages per topic, every channel listed (0 when none survived)."""
@@ -187,12 +193,20 @@ def _take_copies(scan: FileScan, topics: frozenset[str] | None) -> None:
             continue
         kept = scan.messages.get(original, [])
         present = set(kept)
-        missing = [message for message in copies if message not in present]
+        numbers = scan.sequences.get(copy, [])
+        missing = [
+            (sequence, message)
+            for sequence, message in zip(numbers, copies, strict=True)
+            if message not in present
+        ]
         if missing:
-            merged = kept + missing
-            merged.sort(key=lambda message: message[0])  # stable: file order at equal times
-            scan.messages[original] = merged
-            scan.recovered[original] = [log_time for log_time, _ in missing]
+            # in the original channel's order: a copy has its original's sequence number
+            # (several events can share a log time)
+            merged = [*zip(scan.sequences.get(original, []), kept, strict=True), *missing]
+            merged.sort(key=lambda numbered: numbered[0])
+            scan.messages[original] = [message for _, message in merged]
+            scan.sequences[original] = [sequence for sequence, _ in merged]
+            scan.recovered[original] = [log_time for _, (log_time, _) in missing]
 
 
 # -- identifying a file in a few small reads --------------------------------------------------
@@ -350,8 +364,11 @@ def _scan_summary(handle: BinaryIO, scan: FileScan, topics: frozenset[str] | Non
                 )
             )
             continue
-        for channel_id, log_time, payload, *_ in content.messages:
-            kept.setdefault(decoded[channel_id], []).append((log_time, payload))
+        for channel_id, log_time, payload, sequence, _ in content.messages:
+            topic = decoded[channel_id]
+            kept.setdefault(topic, []).append((log_time, payload))
+            if topic in _SEQUENCED:
+                scan.sequences.setdefault(topic, []).append(sequence)
     for channel_id, topic in decoded.items():  # what was read, damage not
         counts[channel_id] = len(kept.get(topic, ()))
     scan.messages = kept
@@ -729,14 +746,17 @@ def _merge(content: _ChunkContent, scan: FileScan, topics: frozenset[str] | None
         scan.schemas.setdefault(schema.id, _schema(schema))
     for channel in content.channels:
         scan.channels.setdefault(channel.id, _channel(channel))
-    counts, messages = scan.counts, scan.messages
-    for channel_id, log_time, payload, *_ in content.messages:
+    counts, messages, sequences = scan.counts, scan.messages, scan.sequences
+    for channel_id, log_time, payload, sequence, _ in content.messages:
         counts[channel_id] = counts.get(channel_id, 0) + 1
         known = scan.channels.get(channel_id)
         if known is None:  # its Channel record was lost: kept by id, for the reader to name
             messages.setdefault(f"#{channel_id}", []).append((log_time, payload))
+            sequences.setdefault(f"#{channel_id}", []).append(sequence)
         elif topics is None or known.topic in topics:
             messages.setdefault(known.topic, []).append((log_time, payload))
+            if known.topic in _SEQUENCED:
+                sequences.setdefault(known.topic, []).append(sequence)
     if content.messages:
         times = [m[1] for m in content.messages]
         low, high = min(times), max(times)
@@ -756,11 +776,21 @@ def _name_undefined(scan: FileScan, topics: frozenset[str] | None) -> None:
             scan.channels[channel_id] = channel
     for key in [k for k in scan.messages if k.startswith("#")]:
         kept = scan.messages.pop(key)
+        numbers = scan.sequences.pop(key, [])
         channel = scan.channels.get(int(key[1:]))
         if channel is not None and (topics is None or channel.topic in topics):
-            merged = kept + scan.messages.get(channel.topic, [])
-            merged.sort(key=lambda message: message[0])  # stable: file order at equal times
-            scan.messages[channel.topic] = merged
+            topic = channel.topic
+            merged = kept + scan.messages.get(topic, [])
+            if topic in _SEQUENCED:  # in the channel's order (log times can be equal)
+                numbered = sorted(
+                    zip(numbers + scan.sequences.get(topic, []), merged, strict=True),
+                    key=lambda pair: pair[0],
+                )
+                scan.sequences[topic] = [sequence for sequence, _ in numbered]
+                merged = [message for _, message in numbered]
+            else:
+                merged.sort(key=lambda message: message[0])  # stable: file order at equal times
+            scan.messages[topic] = merged
 
 
 def layout_channel(channel_id: int) -> ChannelRecord | None:

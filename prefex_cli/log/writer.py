@@ -262,8 +262,14 @@ class SessionWriter:
     def _add_copy(self, topic: str, messages: list[Message], sync: bool = False) -> None:
         """The same messages again on ``topic``'s copy topic, alone in the next chunk (flushed):
         one damaged chunk never costs the metadata or an answer. The copy has the original's
-        log time and payload, so the reader knows which original it stands for."""
-        self._add_checked(COPY_TOPIC[topic], messages)
+        log time, payload and sequence number (the original channel's, just written), so the
+        reader knows which original it stands for and where it goes among the others."""
+        self._check_open()
+        original = self._sequence.get(self._channel_ids[topic], 0) - len(messages)
+        with self._writing():
+            channel_id = self._channel_ids[COPY_TOPIC[topic]]
+            for sequence, (log_time, payload) in enumerate(messages, start=original):
+                self._writer.add_message(channel_id, log_time, payload, log_time, sequence)
         with self._writing():
             self._writer.flush()
             if sync:

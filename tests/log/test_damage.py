@@ -303,3 +303,34 @@ def test_a_plain_mcap_reader_sees_each_record_once(small_session: Written) -> No
         if orjson.loads(message[1])["kind"] in ("answer", "answer_changed", "session_end")
     ]
     assert seen["/prefex/events/copy"] == answers and len(answers) == 4
+
+
+def test_a_copy_takes_its_originals_place_among_events_of_the_same_time(
+    tmp_path: Path, small_session: Written
+) -> None:
+    """The last answer and the session's end have the same log time, in different chunks: the
+    answer taken from its copy goes before the end (a copy carries its original's sequence
+    number), as in the undamaged file; read through the summary and linearly."""
+    data = small_session.data
+    whole = read_records(_save(tmp_path / "whole.mcap", data))
+    chunks = _chunks(data)
+    index = _holding(data, 3) - 2  # the chunk holding the answer event of comparison 3
+    answer, end = [e for e in whole.events if e.kind in ("answer", "session_end")][-2:]
+    assert (answer.kind, end.kind) == ("answer", "session_end")
+    assert answer.time_ns == end.time_ns
+    assert ("/prefex/events", answer.time_ns) in chunks[index][2]
+    assert chunks[-2][2] == [("/prefex/events", end.time_ns)]  # then its copy, alone
+    offset, length, _ = chunks[index]
+    damaged = _flip(data, offset + length // 2, tmp_path / "answer3.mcap")
+    cut = _save(tmp_path / "cut.mcap", damaged.read_bytes()[:-40])  # no footer: linearly
+    kinds = ("answer", "answer_changed", "session_end")
+    for path, line in (
+        (damaged, "1 chunk damaged: no telemetry and 1 event, no answer lost"),
+        # no telemetry block after it to measure by (the linear estimate; it held none)
+        (cut, "1 chunk damaged: the telemetry from there to the end of the file, no answer lost"),
+    ):
+        records = read_records(path)
+        assert records.damage == line
+        assert [e for e in records.events if e.kind in kinds] == [
+            e for e in whole.events if e.kind in kinds
+        ]

@@ -31,11 +31,13 @@ nav:
   - Devices:
       - A real exoskeleton over the network: network.md
       - Wire protocol: wire-protocol.md
+      - Checking a device: device-check.md
   - Files and formats:
       - Overview: files.md
       - Session file: session-format.md
       - Analysis summary: summary-format.md
       - LSL streams: lsl-streams.md
+      - What survives damage and full disks: robustness.md
   - Reference:
       - CLI: reference/cli.md
       - Protocol keys: reference/protocol-keys.md

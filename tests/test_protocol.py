@@ -8,7 +8,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.errors import ProtocolError
 from prefex_cli.protocol import TOP_LEVEL_KEYS, ProtocolSpec, load_protocol, protocol_from_text
 from prefex_cli.protocol_ranges import RANGES
@@ -148,8 +148,8 @@ BAD = [
     ),
     (
         "timing:\n  trial_s: 20\n answer_s: 3\n",
-        "malformed YAML at line 3, column 2: expected <block end>, but found '<block mapping "
-        "start>'",
+        # libyaml's C parser's words (prefex parses with it when it is installed)
+        "malformed YAML at line 3, column 2: did not find expected key",
     ),
     ("- a\n- list\n", "expected a mapping of keys at the top level, got a list"),
     ("", "the file is empty; expected a mapping of keys"),

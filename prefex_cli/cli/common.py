@@ -1,53 +1,36 @@
-"""What every command shares: the consoles, error translation, option parsing helpers.
-
-The rich consoles (``console``, ``err_console``) are made when a command first names them:
-importing rich's console costs about 20 ms, which a command that prints plain lines
-(``prefex inspect``) and a run without an error never pay.
-"""
+"""What every command shares: the consoles, error translation, option parsing helpers."""
 
 from __future__ import annotations
 
+import re
 import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
-from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import typer
+from rich.console import Console
 
 from ..errors import PrefexError, SessionAborted, UsageError
+from ..printable import printable
 
 if TYPE_CHECKING:  # loaded by the commands that use them, not by every command
-    from rich.console import Console
     from rich.table import Table
 
     from ..protocol import ProtocolSpec
 
 _state = {"debug": False}
 
-
-@cache
-def _console(stderr: bool) -> Console:
-    from rich.console import Console
-
-    if stderr:
-        return Console(stderr=True, highlight=False)
-    return Console(highlight=False, soft_wrap=True)
-
-
-def __getattr__(name: str) -> Console:
-    """``console`` (stdout) and ``err_console`` (stderr), made on first use."""
-    if name == "console":
-        return _console(False)
-    if name == "err_console":
-        return _console(True)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+#: What commands print (stdout): its lines are never cut, they wrap as the terminal wraps.
+console = Console(highlight=False, soft_wrap=True)
+#: Errors, warnings and progress (stderr).
+err_console = Console(stderr=True, highlight=False)
 
 
 def error_line(text: str) -> None:
-    """One line on stderr as it is (no markup), through the error console."""
-    _console(True).print(text, markup=False, soft_wrap=True)
+    """One line on stderr (no markup, control characters escaped), through the error console."""
+    err_console.print(printable(text), markup=False, soft_wrap=True)
 
 
 def set_debug(debug: bool) -> None:
@@ -79,7 +62,7 @@ def user_errors() -> Iterator[None]:
         if _state["debug"]:
             raise
         how = str(exc) or "Ctrl-C"
-        _console(True).print(f"Stopped: interrupted ({how}).", markup=False)
+        err_console.print(printable(f"Stopped: interrupted ({how})."), markup=False)
         raise typer.Exit(130) from None
 
 
@@ -89,13 +72,78 @@ def usage_error_code(exc: BaseException) -> int:
     Ctrl-C outside a command's own handling one ``Stopped:`` line; returns the exit code.
     Anything else (a bug) is raised again, with its traceback."""
     if isinstance(exc, KeyboardInterrupt):
-        _console(True).print("Stopped: interrupted (Ctrl-C).", markup=False)
+        err_console.print("Stopped: interrupted (Ctrl-C).", markup=False)
         return 130
     message = getattr(exc, "format_message", None)
     if not callable(message) or _state["debug"]:
         raise exc
-    error_line(f"Error: {message()}")
+    error_line(f"Error: {usage_message(exc, str(message()))}")
     return int(getattr(exc, "exit_code", 2))
+
+
+def usage_message(exc: BaseException, text: str) -> str:
+    """A usage error of the command line in prefex's words, ``<option>: <expected>``, as every
+    other error: typer's text ("Invalid value for '--participants' / '-n': 0 is not in the
+    range x>=1.") says the same in its own style, which differs between typer versions."""
+    param = getattr(exc, "param", None)
+    opts = [o for o in getattr(param, "opts", []) if o.startswith("--")] or getattr(
+        param, "opts", []
+    )
+    if getattr(param, "param_type_name", "") == "argument":
+        name = getattr(param, "metavar", None) or str(getattr(param, "name", "")).upper()
+    else:
+        name = opts[0] if opts else None
+    kind = type(exc).__name__
+    command = _NO_COMMAND.match(text)
+    if command:
+        close = f"; did you mean {command.group(2)}?" if command.group(2) else ""
+        return f"{command.group(1)}: no such command{close} (prefex --help lists them)"
+    extra = _EXTRA.match(text)
+    if extra:
+        return f"{extra.group(1)}: unexpected argument (the command's --help lists what it takes)"
+    if kind == "MissingParameter" and name:
+        what = "option" if getattr(param, "param_type_name", "") == "option" else "argument"
+        return f"{name}: expected a value (a required {what})"
+    if kind == "NoSuchOption":
+        option = getattr(exc, "option_name", "")
+        possible = sorted(getattr(exc, "possibilities", None) or [])
+        hint = f"; did you mean {' or '.join(possible)}?" if possible else "; --help lists them"
+        return f"{option}: no such option{hint}"
+    if kind == "BadParameter" and name:
+        expected = _expected(getattr(param, "type", None))
+        got = _GOT.search(text)
+        shown = f", got {got.group(1)}" if got else ""
+        if expected:
+            return f"{name}: expected {expected}{shown}"
+        detail = text.split(": ", 1)[-1].rstrip(".")
+        return f"{name}: {detail}"
+    return text
+
+
+_NO_COMMAND = re.compile(r"No such command '([^']*)'\.(?: Did you mean '([^']*)'\?)?")
+_EXTRA = re.compile(r"Got unexpected extra argument(?:s|\(s\))? \((.*)\)")
+_GOT = re.compile(r"^.*?: ('[^']*'|-?[\d.e+-]+) is not")
+
+
+def _expected(kind: object) -> str | None:
+    """What a parameter of click type ``kind`` takes, in words (None: nothing to say)."""
+    type_name = type(kind).__name__
+    if type_name in ("IntRange", "FloatRange"):
+        noun = "a whole number" if type_name == "IntRange" else "a number"
+        low, high = getattr(kind, "min", None), getattr(kind, "max", None)
+        low_open, high_open = getattr(kind, "min_open", False), getattr(kind, "max_open", False)
+        if low is not None and high is not None:
+            return f"{noun} from {low:g} to {high:g}"
+        if low is not None:
+            return f"{noun} {'above' if low_open else 'of at least'} {low:g}"
+        if high is not None:
+            return f"{noun} {'below' if high_open else 'of at most'} {high:g}"
+        return noun
+    if type_name.endswith("Choice"):
+        return "one of " + ", ".join(str(c) for c in getattr(kind, "choices", ()))
+    return {"int": "a whole number", "float": "a number", "bool": "true or false"}.get(
+        str(getattr(kind, "name", ""))
+    )
 
 
 @contextmanager
@@ -138,6 +186,30 @@ def default_protocol_path() -> Path:
 
 def builtin_protocol(name: str) -> Path:
     return Path(__file__).resolve().parents[1] / "protocols" / f"{name}.yaml"
+
+
+def complete_protocol_file(incomplete: str) -> list[str]:
+    """Shell completion of a protocol file: the folders and the YAML files whose path starts
+    with what is typed, then the protocols shipped with prefex (ramella2024, demo, ...)."""
+    folder, _, stem = incomplete.rpartition("/")
+    base = Path(folder or ".")
+    found: list[str] = []
+    if base.is_dir():
+        for entry in sorted(base.iterdir()):
+            if not entry.name.startswith(stem) or entry.name.startswith("."):
+                continue
+            shown = f"{folder}/{entry.name}" if folder else entry.name
+            if entry.is_dir():
+                found.append(shown + "/")
+            elif entry.suffix in (".yaml", ".yml"):
+                found.append(shown)
+    shipped = sorted(str(p) for p in builtin_protocol("x").parent.glob("*.yaml"))
+    return found + [p for p in shipped if p.startswith(incomplete) and p not in found]
+
+
+def complete_exo(incomplete: str) -> list[str]:
+    """Shell completion of --exo: the simulator, or the start of a device's address."""
+    return [value for value in ("sim", "tcp://") if value.startswith(incomplete)]
 
 
 def parse_floats(text: str, count: int, option: str) -> tuple[float, ...]:

@@ -12,19 +12,27 @@ from rich.table import Table
 
 from ..errors import UsageError
 from ..log.chain import read_chain
+from ..printable import printable
 from ..records.features import FEATURE_NAMES, FEATURE_UNITS
 from ..session.frontend import NoInput, OperatorInput, SessionObserver
 from ..session.jobs import ValidationOutcome, run_session, run_validation
 from ..session.resume import MAY_CHANGE, ResumePlan, inherited_settings, prepare_resume
 from ..session.runner import SessionOutcome
 from ..session.settings import ParticipantKind, SessionOptions, SessionSettings
-from .common import as_command, console, parse_floats, protocol_option
+from .common import (
+    as_command,
+    complete_exo,
+    complete_protocol_file,
+    console,
+    parse_floats,
+    protocol_option,
+)
 from .keys import TerminalKeys
 from .live import FastProgress, LiveDisplay, preferred_because
 
 EXO_HELP = (
     "sim (the built-in simulator) or tcp://HOST:PORT (a device running the prefex wire "
-    "protocol). [default: sim]"
+    "protocol).  [default: sim]"
 )
 LSL_HELP = (
     "Publish every event and the telemetry on Lab Streaming Layer (prefex-markers, "
@@ -33,63 +41,79 @@ LSL_HELP = (
 LSL_WAIT_HELP = "Seconds to wait for a recorder to connect before the session starts (0: none)."
 PARTICIPANT_HELP = (
     "interactive (the experimenter types the answers) or a simulated one: sim:linear, "
-    "sim:power, sim:ideal. [default: interactive]"
+    "sim:power, sim:ideal.  [default: interactive]"
 )
 KEYS_HELP = (
     "Keys during a session: A / B the participant preferred the first / second profile, = about "
     "equal, R repeat this comparison, P pause (assistance off, clock stopped), Q stop safely "
     "(the file is closed; --resume continues), S skip the familiarization walk."
 )
+VALIDATE_KEYS_HELP = (
+    "Keys during a validation: A / B the participant preferred the first / second profile, = "
+    "about equal, R repeat this comparison, P pause (assistance off, clock stopped), Q stop "
+    "safely (the file is closed; validate again with a new --out)."
+)
+
+
+def complete_participant(incomplete: str) -> list[str]:
+    """Shell completion of --participant."""
+    return [kind.value for kind in ParticipantKind if kind.value.startswith(incomplete)]
 
 
 def register(app: typer.Typer) -> None:
     app.command("session", epilog=KEYS_HELP)(session)
-    app.command("validate", epilog=KEYS_HELP)(validate)
+    app.command("validate", epilog=VALIDATE_KEYS_HELP)(validate)
 
 
 def session(
     out: Path = typer.Option(..., "--out", "-o", help="The session file to write (.mcap)."),
     protocol: Path | None = typer.Option(
-        None, "--protocol", "-p", help="Protocol file. [default: the paper's]"
+        None,
+        "--protocol",
+        "-p",
+        help="Protocol file.  [default: the paper's]",
+        autocompletion=complete_protocol_file,
     ),
     subject: str | None = typer.Option(
-        None, "--subject", help="Subject id, stored in the file. [default: S1]"
+        None, "--subject", help="Subject id, stored in the file.  [default: S1]"
     ),
-    exo: str | None = typer.Option(None, "--exo", help=EXO_HELP),
+    exo: str | None = typer.Option(None, "--exo", help=EXO_HELP, autocompletion=complete_exo),
     key_file: Path | None = typer.Option(
         None, "--key-file", help="Pre-shared key of the device (prefex exo keygen)."
     ),
-    participant: str | None = typer.Option(None, "--participant", help=PARTICIPANT_HELP),
+    participant: str | None = typer.Option(
+        None, "--participant", help=PARTICIPANT_HELP, autocompletion=complete_participant
+    ),
     sim_seed: int | None = typer.Option(
         None,
         "--sim-seed",
-        help="Seed of the simulated participant and walker. [default: 0 for the participant; "
+        help="Seed of the simulated participant and walker.  [default: 0 for the participant; "
         "the walker's derived from --subject]",
     ),
     sim_beta: float | None = typer.Option(
-        None, "--sim-beta", help="Rationality of the simulated participant. [default: 5]"
+        None, "--sim-beta", help="Rationality of the simulated participant.  [default: 5]"
     ),
     sim_weights: str | None = typer.Option(
         None,
         "--sim-weights",
-        help="Hidden weights w1,...,w6 over the features scaled to [0, 1] "
-        "[default: random from --sim-seed].",
+        help="Hidden weights w1,...,w6 over the features scaled to [0, 1].  "
+        "[default: random from --sim-seed]",
     ),
     seed: int | None = typer.Option(
         None,
         "--seed",
-        help="Seed of the batch and the learner [default: random, recorded in the file].",
+        help="Seed of the batch and the learner.  [default: random, recorded in the file]",
     ),
     fast: bool | None = typer.Option(
         None,
         "--fast/--real-time",
         help="Run on the virtual clock, as fast as the machine goes (simulator and simulated "
-        "participant only). [default: real time]",
+        "participant only).  [default: real time]",
     ),
     familiarize: bool | None = typer.Option(
         None,
         "--familiarize/--no-familiarize",
-        help="Start with the familiarization walk (S skips it). [default: no]",
+        help="Start with the familiarization walk (S skips it).  [default: no]",
     ),
     resume: Path | None = typer.Option(
         None,
@@ -137,40 +161,48 @@ def validate(
     ),
     out: Path = typer.Option(..., "--out", "-o", help="The validation file to write (.mcap)."),
     protocol: Path | None = typer.Option(
-        None, "--protocol", "-p", help="Protocol file. [default: the one the session recorded]"
+        None,
+        "--protocol",
+        "-p",
+        help="Protocol file.  [default: the one the session recorded]",
+        autocompletion=complete_protocol_file,
     ),
     subject: str | None = typer.Option(
-        None, "--subject", help="Subject id. [default: the session's]"
+        None, "--subject", help="Subject id.  [default: the session's]"
     ),
     exo: str | None = typer.Option(
-        None, "--exo", help="sim or tcp://HOST:PORT. [default: the session's device]"
+        None,
+        "--exo",
+        help="sim or tcp://HOST:PORT.  [default: the session's device]",
+        autocompletion=complete_exo,
     ),
     key_file: Path | None = typer.Option(
-        None, "--key-file", help="Pre-shared key of the device. [default: the session's]"
+        None, "--key-file", help="Pre-shared key of the device.  [default: the session's]"
     ),
     participant: str | None = typer.Option(
         None,
         "--participant",
-        help="interactive or sim:linear, sim:power, sim:ideal. [default: the session's]",
+        help="interactive or sim:linear, sim:power, sim:ideal.  [default: the session's]",
+        autocompletion=complete_participant,
     ),
     sim_seed: int | None = typer.Option(
-        None, "--sim-seed", help="Seed of the simulated participant. [default: the session's]"
+        None, "--sim-seed", help="Seed of the simulated participant.  [default: the session's]"
     ),
     sim_beta: float | None = typer.Option(
         None,
         "--sim-beta",
-        help="Rationality of the simulated participant. [default: the session's]",
+        help="Rationality of the simulated participant.  [default: the session's]",
     ),
     sim_weights: str | None = typer.Option(
         None, "--sim-weights", help="Hidden weights w1,...,w6 (scaled features)."
     ),
     seed: int | None = typer.Option(
-        None, "--seed", help="Seed of the validation draws [default: random, recorded]."
+        None, "--seed", help="Seed of the validation draws.  [default: random, recorded]"
     ),
     fast: bool | None = typer.Option(
         None,
         "--fast/--real-time",
-        help="Virtual clock (simulator and simulated participant only). [default: the session's]",
+        help="Virtual clock (simulator and simulated participant only).  [default: the session's]",
     ),
     allow_incomplete: bool = typer.Option(
         False,
@@ -258,7 +290,7 @@ def _options(
 def frontend(settings: SessionSettings) -> Iterator[tuple[SessionObserver, OperatorInput]]:
     """The live display and the keyboard for real-time sessions; a progress bar for --fast."""
     if settings.fast and settings.participant.simulated:
-        with FastProgress(console, settings.subject) as progress:
+        with FastProgress(console, printable(settings.subject)) as progress:
             yield progress, NoInput()
         return
     if settings.fast:
@@ -266,11 +298,17 @@ def frontend(settings: SessionSettings) -> Iterator[tuple[SessionObserver, Opera
             "--fast needs a simulated participant (--participant sim:...): a person cannot "
             "answer on the virtual clock"
         )
-    with TerminalKeys() as keys, LiveDisplay(console, settings.subject) as display:
+    with TerminalKeys() as keys, LiveDisplay(console, printable(settings.subject)) as display:
         yield display, keys
 
 
 def _print_resume(plan: ResumePlan) -> None:
+    if plan.lock is not None and plan.lock.stale_pid is not None:
+        console.print(
+            f"Took over the session's lock from prefex process {plan.lock.stale_pid}, which "
+            "is no longer running.",
+            markup=False,
+        )
     for report in plan.salvaged:
         console.print(report.summary(), markup=False)
     salvaged = {report.out_path for report in plan.salvaged}
@@ -281,7 +319,7 @@ def _print_resume(plan: ResumePlan) -> None:
     settings = plan.settings
     segments = "" if len(chain.segments) == 1 else f" ({len(chain.segments)} segments)"
     console.print(
-        f"Resuming {settings.subject}'s session{segments}: {plan.replayed} "
+        f"Resuming {printable(settings.subject)}'s session{segments}: {plan.replayed} "
         f"answer{'' if plan.replayed == 1 else 's'} replayed, "
         f"continuing at comparison {plan.replayed + 1} of {settings.protocol.comparisons} "
         f"on {settings.exo.address}, {'virtual clock' if settings.fast else 'real time'}.",

@@ -20,7 +20,7 @@ from prefex_cli.analysis.timeline import on_session_clock
 from prefex_cli.analysis.xdf import read_xdf
 from prefex_cli.analysis.xdf_import import align_xdf, import_xdf
 from prefex_cli.analysis.xdf_mocap import XdfOptions
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.errors import SessionFileError, UsageError
 from prefex_cli.log.reader import read_session
 from tests.support.lab_recording import (

@@ -20,7 +20,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from typer.testing import CliRunner
 
 from prefex_cli.answers import Answer
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.log import writer as writer_module
 from prefex_cli.log.channels import EVENTS_TOPIC, LEARNING_TOPIC, TELEMETRY_BLOCK_TOPIC
 from prefex_cli.log.reader import read_records, read_session

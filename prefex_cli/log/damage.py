@@ -10,8 +10,9 @@ answer, a validation result, the session's end), was in a damaged chunk and its 
 survive either (prefex writes each of them twice, in two chunks, the copy on a copy topic;
 older files once). Known exactly when the chunks' message indexes could be read (the summary
 path: a lost message on a copy topic whose original is not there is an answer lost, and so is
-a lost learning record without its copy); otherwise a comparison, or a validation result,
-missing between the first and the last the file holds is lost.
+a lost learning record without its copy); otherwise a comparison missing between the first
+and the last learned, or a validation result missing between index 0 and the last read, is
+lost.
 """
 
 from __future__ import annotations

@@ -3,7 +3,9 @@
 ``read_session`` returns :class:`~prefex_cli.records.session.SessionData`: the metadata, the
 events in log-time order, the learning records (the latest per comparison, by comparison
 number), all telemetry and motion capture as single blocks in time order, and ``truncated``
-when the writer did not finish the file (a crash; every completed chunk is still read).
+when the writer did not finish the file (a crash; every completed chunk is still read). A
+metadata message, learning record or answer-bearing event whose chunk was damaged is taken
+from its copy (scan.py; docs/session-format.md section 7).
 ``read_records`` returns the same without the telemetry
 (:class:`~prefex_cli.records.session.SessionRecords`): no telemetry chunk is read and numpy is
 not imported (``prefex inspect``, a chain's segments). A resumed session's segments are

@@ -2,9 +2,10 @@
 
 Crash safety: the MCAP writer keeps the current chunk in memory, so everything is flushed
 (chunk closed and written, stream flushed) right after the metadata, after every learning
-record (then fsync'ed: an answer survives a power cut), and whenever ``flush_interval_s`` of wall
-time (``monotonic``) has passed since the last flush, checked on every write. A kill -9 loses at
-most the last interval of telemetry; the reader and salvage recover every completed chunk.
+record and every answer-bearing event (then fsync'ed, after its copy: an answer survives a
+power cut), and whenever ``flush_interval_s`` of wall time (``monotonic``) has passed since the
+last flush, checked on every write. A kill -9 loses at most the last interval of telemetry;
+the reader and salvage recover every completed chunk.
 
 Damage: the metadata message, every learning record and every answer-bearing event (``answer``,
 ``answer_changed``, ``validation_result``, ``session_end``: ANSWER_EVENTS) are written twice:

@@ -139,7 +139,7 @@ class FeatureSpace:
 
 @dataclass(frozen=True)
 class LobeShape:
-    """The lobe's knots the paper leaves open (its lobes are "smooth trapezoidal"), in %GC."""
+    """The lobe parameters the paper leaves open, in %GC (docs/devices.md: the whole formula)."""
 
     extension_fall_pct: float = 20.0
     flexion_fall_pct: float = 15.0

@@ -123,7 +123,8 @@ def test_an_unknown_target_is_one_line() -> None:
     run = prefex("exo", "check", "serial:/dev/ttyUSB0")
     assert run.returncode != 0
     assert run.stderr.strip() == (
-        "Error: TARGET: expected tcp://HOST:PORT or sim, got 'serial:/dev/ttyUSB0'"
+        "Error: TARGET serial: no plug-in named 'serial' is installed in prefex.exoskeletons "
+        "(installed: hardware, sim, tcp; `prefex exo list` shows them)"
     )
 
 

@@ -3,7 +3,9 @@
 ``read_session`` returns :class:`~prefex_cli.records.session.SessionData`: the metadata, the
 events in log-time order, the learning records (the latest per comparison, by comparison
 number), all telemetry and motion capture as single blocks in time order, and ``truncated``
-when the writer did not finish the file (a crash; every completed chunk is still read).
+when the writer did not finish the file (a crash; every completed chunk is still read). A
+metadata message, learning record or answer-bearing event whose chunk was damaged is taken
+from its copy (scan.py; docs/session-format.md section 7).
 ``read_records`` returns the same without the telemetry
 (:class:`~prefex_cli.records.session.SessionRecords`): no telemetry chunk is read and numpy is
 not imported (``prefex inspect``, a chain's segments). A resumed session's segments are
@@ -22,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import orjson
 
 from ..errors import RecordError, SessionFileError
-from ..records.events import Event, event_from_message
+from ..records.events import Event, ValidationResult, event_from_message
 from ..records.session import (
     SESSION_FORMAT_VERSION,
     LearningRecord,
@@ -81,11 +83,17 @@ def records_from_scan(scan: FileScan) -> SessionRecords:
     salvage = scan.metadata.get(SALVAGE_RECORD, {})
     end_lost = not scan.complete or salvage.get("end_lost") == "true"
     learning = latest_per_comparison(_learning(scan))
-    damage = damage_line(scan, (r.comparison for r in learning)) or salvage.get("damage") or None
+    events = _events(scan)
+    results = (e.data.index for e in events if isinstance(e.data, ValidationResult))
+    damage = (
+        damage_line(scan, (r.comparison for r in learning), results)
+        or salvage.get("damage")
+        or None
+    )
     return SessionRecords(
         path=scan.path,
         metadata=metadata,
-        events=_events(scan),
+        events=events,
         learning=learning,
         damage=damage,
         truncated=end_lost,

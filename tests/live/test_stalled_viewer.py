@@ -44,7 +44,7 @@ def test_a_stalled_viewer_costs_the_controller_nothing(tmp_path: Path) -> None:
     assert best(watched, 50) <= best(plain, 50) + MEDIAN_MS
     assert best(watched, 99) <= best(plain, 99) + P99_MS
     for run in watched:  # every tick ran and the file holds them all
-        assert abs(run.ticks - 500 * RUN_S) <= 25  # 50 ms of the run: start and stop on a busy machine
+        assert abs(run.ticks - 500 * RUN_S) <= 25  # 50 ms: start and stop on a busy machine
         session = read_session(run.path)
         assert len(session.telemetry) >= run.ticks - 25
         assert len(file_messages(run.path)[TELEMETRY_TOPIC]) >= 25 * RUN_S - 2

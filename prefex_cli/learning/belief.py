@@ -77,6 +77,7 @@ class ParticleBelief:
         self.resample_count = 0
         self.ess = float(sample_count)
         self.log_evidence = 0.0
+        self.log_predictive: list[float] = []  # log p(D_k | D_1..D_k-1), one per answer
 
     @property
     def sample_count(self) -> int:
@@ -90,7 +91,9 @@ class ParticleBelief:
             self.beta * (self.w @ signed), code == 0, self.equal_delta
         )
         previous = self.log_weight - logsumexp(self.log_weight)
-        self.log_evidence += float(logsumexp(previous + increment))
+        predictive = float(logsumexp(previous + increment))
+        self.log_evidence += predictive
+        self.log_predictive.append(predictive)
         self.log_weight = self.log_weight + increment
         self.log_likelihood = self.log_likelihood + increment
         self.signed_differences = np.vstack([self.signed_differences, signed[None, :]])

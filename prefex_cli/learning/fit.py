@@ -14,11 +14,18 @@ bench.tuning``: 5.8 % of linear and 16.7 % of ideal-point participants flagged a
 comparisons); ``python -m bench.learning`` measures the rates on the report seeds. Twelve
 answers carry little evidence about the family: a warning is a reason to look, and its absence
 is no proof of fit (README, "How the learner works").
+
+Two absolute checks come before the family comparison when the protocol turns them on
+(nopreference.py, docs/learner.md): with ``learning.no_preference`` the answers are flagged
+when P(no preference | answers) >= NO_PREFERENCE_FLAG ("these answers do not show a
+consistent preference"), and with ``learning.predictive_z`` when the predictive check's z is
+at or below -predictive_z (the answers were less predictable than the model in use expects).
+These flag the ``average`` model too.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -26,6 +33,9 @@ import numpy as np
 from .models import LearningModel
 
 MISFIT_BAYES_FACTOR = 2.0  # bench/tuning.py
+#: Flag "no consistent preference" at this P(no preference | answers) (bench/no_preference.py).
+NO_PREFERENCE_FLAG = 0.5
+NO_PREFERENCE_MESSAGE = "these answers do not show a consistent preference"
 FAMILY_NAMES = {LearningModel.LINEAR: "a linear", LearningModel.IDEAL: "an ideal-point"}
 
 
@@ -33,7 +43,8 @@ FAMILY_NAMES = {LearningModel.LINEAR: "a linear", LearningModel.IDEAL: "an ideal
 class FitCheck:
     """misfit: the answers do not fit the model in use. bayes_factor: Z_other / Z_used (for
     ``average``: Z_ideal / Z_lin). p_linear: P(linear | answers) under the linear prior.
-    message: one line for the experimenter."""
+    message: one line for the experimenter. no_preference: P(no preference | answers) and
+    predictive_z: the predictive check's z (None when the protocol does not turn them on)."""
 
     misfit: bool
     model: str
@@ -41,9 +52,11 @@ class FitCheck:
     threshold: float
     p_linear: float
     message: str
+    no_preference: float | None = None
+    predictive_z: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        document: dict[str, Any] = {
             "misfit": self.misfit,
             "model": self.model,
             "bayes_factor": round(self.bayes_factor, 4),
@@ -51,6 +64,11 @@ class FitCheck:
             "p_linear": round(self.p_linear, 4),
             "message": self.message,
         }
+        for name in ("no_preference", "predictive_z"):
+            value = getattr(self, name)
+            if value is not None:
+                document[name] = round(value, 4)
+        return document
 
 
 def fit_check(
@@ -59,8 +77,54 @@ def fit_check(
     log_evidence_ideal: float,
     p_linear: float,
     threshold: float = MISFIT_BAYES_FACTOR,
+    no_preference: float | None = None,
+    predictive_z: float | None = None,
+    predictive_threshold: float = 0.0,
 ) -> FitCheck:
-    """The :class:`FitCheck` of ``model`` (resolved: linear, ideal or average)."""
+    """The :class:`FitCheck` of ``model`` (resolved: linear, ideal or average), with the
+    absolute checks first when given (module doc)."""
+    check = family_check(model, log_evidence_linear, log_evidence_ideal, p_linear, threshold)
+    if no_preference is not None and no_preference >= NO_PREFERENCE_FLAG:
+        message = (
+            f"{NO_PREFERENCE_MESSAGE} (P(no preference) {no_preference:.2f}); "
+            "P(best) is near chance"
+        )
+        return replace(
+            check,
+            misfit=True,
+            message=message,
+            no_preference=no_preference,
+            predictive_z=predictive_z,
+        )
+    if (
+        predictive_z is not None
+        and predictive_threshold > 0
+        and predictive_z <= -predictive_threshold
+    ):
+        used = "the averaged" if model is LearningModel.AVERAGE else FAMILY_NAMES[model]
+        message = (
+            f"the answers were less predictable than {used} preference expects (predictive z "
+            f"{predictive_z:.1f} <= -{predictive_threshold:g}): random answers, an order "
+            "effect or a preference no model explains; P(best) is unreliable"
+        )
+        return replace(
+            check,
+            misfit=True,
+            message=message,
+            no_preference=no_preference,
+            predictive_z=predictive_z,
+        )
+    return replace(check, no_preference=no_preference, predictive_z=predictive_z)
+
+
+def family_check(
+    model: LearningModel,
+    log_evidence_linear: float,
+    log_evidence_ideal: float,
+    p_linear: float,
+    threshold: float = MISFIT_BAYES_FACTOR,
+) -> FitCheck:
+    """The family comparison alone: the Bayes factor of the other family."""
     log_ratio = log_evidence_ideal - log_evidence_linear  # log Z_ideal / Z_lin
     if model is LearningModel.AVERAGE:
         factor = float(np.exp(np.clip(log_ratio, -700, 700)))

@@ -122,6 +122,7 @@ class IdealPointBelief:
         self.resample_count = 0
         self.ess = float(sample_count)
         self.log_evidence = 0.0
+        self.log_predictive: list[float] = []  # log p(D_k | D_1..D_k-1), one per answer
         self._particles_changed()
 
     def _particles_changed(self) -> None:
@@ -172,7 +173,9 @@ class IdealPointBelief:
         signed_z = sign * self.beta * (pair_rewards[:, 0] - pair_rewards[:, 1])
         increment = signed_log_likelihood(signed_z, code == 0, self.equal_delta)
         previous = self.log_weight - logsumexp(self.log_weight)
-        self.log_evidence += float(logsumexp(previous + increment))
+        predictive = float(logsumexp(previous + increment))
+        self.log_evidence += predictive
+        self.log_predictive.append(predictive)
         self.log_weight = self.log_weight + increment
         self.log_likelihood = self.log_likelihood + increment
         self.first.append(int(i))

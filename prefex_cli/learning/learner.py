@@ -18,6 +18,11 @@ decision is computed exactly as before the other family existed. After each answ
 
     learner.fit_check()            # FitCheck: do the answers fit the model in use? (fit.py)
     learner.stop_decision(12)      # StopDecision: stop now? (stopping.py; 12 planned)
+
+With ``learning.no_preference`` > 0 the hypothesis "no preference" stands beside the model
+(nopreference.py): P(best) is averaged with 1/K by its probability and the stopping rule
+does not stop on a belief that the answers may carry nothing; the preferred profile and the
+queries are unchanged. ``learning.predictive_z`` adds the predictive check to fit_check().
 """
 
 from __future__ import annotations
@@ -43,6 +48,13 @@ from .fit import FitCheck, fit_check
 from .ideal import CHUNK, IdealPointBelief
 from .likelihood import answer_code, require_equal_delta
 from .models import LearningModel
+from .nopreference import (
+    PredictiveCheck,
+    mixture_log_predictive,
+    no_preference_log_evidence,
+    no_preference_probability,
+    predictive_check,
+)
 from .pairs import candidate_pairs
 from .result import LearningResult
 from .schedule import AcquisitionSchedule
@@ -222,6 +234,10 @@ class Learner:
                 preferred = int(np.argmax(self.features @ self.mean_direction()))
             else:
                 preferred = summary.lowest_regret_id
+            chance = self.no_preference()
+            if chance is not None:
+                uniform = chance / self.profile_count
+                summary = replace(summary, p_best=(1.0 - chance) * summary.p_best + uniform)
             self._decision = (step, summary, preferred)
         return self._decision[1], self._decision[2]
 
@@ -237,27 +253,64 @@ class Learner:
             block = slice(start, start + CHUNK)
             yield w[block] @ self.features.T, weights[block]
 
+    def _model_log_predictive(self) -> list[float]:
+        """log p(D_k | D_<k) of each answer under the model in use (prefex mode)."""
+        assert self.families is not None
+        linear = self.families.linear.log_predictive
+        ideal = self.families.ideal.log_predictive
+        if self.model is LearningModel.LINEAR:
+            return list(linear)
+        if self.model is LearningModel.IDEAL:
+            return list(ideal)
+        return mixture_log_predictive(linear, ideal, self.settings.linear_prior)
+
+    def no_preference(self) -> float | None:
+        """P(no preference | answers) (nopreference.py); None when the protocol does not
+        consider it (``no_preference`` 0) and in aprel mode."""
+        prior = self.settings.no_preference
+        if self.families is None or prior <= 0:
+            return None
+        equal = [answer is Answer.EQUAL for _, _, answer in self._history]
+        log_z0 = no_preference_log_evidence(equal, self.settings.equal_delta)
+        log_z = float(sum(self._model_log_predictive()))
+        return no_preference_probability(prior, log_z0, log_z)
+
+    def predictive(self) -> PredictiveCheck | None:
+        """The predictive check of the answers so far under the model in use
+        (nopreference.py); None in aprel mode."""
+        if self.families is None:
+            return None
+        equal = [answer is Answer.EQUAL for _, _, answer in self._history]
+        return predictive_check(self._model_log_predictive(), equal)
+
     def fit_check(self) -> FitCheck | None:
         """Do the answers fit the model in use (fit.py)? None in aprel mode."""
         if self.families is None:
             return None
+        threshold = self.settings.predictive_z
+        predictive = self.predictive() if threshold > 0 else None
         return fit_check(
             self.model,
             self.families.linear.log_evidence,
             self.families.ideal.log_evidence,
             self.families.family_probabilities()[0],
             self.settings.fit_threshold,
+            no_preference=self.no_preference(),
+            predictive_z=None if predictive is None else predictive.z,
+            predictive_threshold=threshold,
         )
 
     def stop_decision(self, planned: int | None = None) -> StopDecision:
         """Whether the settings' stopping rule ends the session after the answers so far;
         ``planned``: the protocol's comparisons (the rule's maximum when it sets none)."""
         summary, preferred = self.decision()
+        chance = self.no_preference()
         return self.settings.stop.decide(
             len(self._history),
             float(summary.p_best[preferred]),
             summary.expected_regret(preferred),
             planned,
+            0.0 if chance is None else chance,
         )
 
     def summary(self) -> BeliefSummary:
@@ -280,6 +333,7 @@ class Learner:
         if self.families is not None and self.model is not LearningModel.LINEAR:
             beta_mean, beta_median = self.families.beta_summary()
         top = np.argsort(-p_best, kind="stable")[:TOP_PROFILES]
+        check = self.fit_check()
         return LearningResult(
             preferred_id=preferred,
             weights_mean=dict(zip(FEATURE_NAMES, map(float, summary.mean_direction), strict=True)),
@@ -299,6 +353,8 @@ class Learner:
             p_best_preferred=float(p_best[preferred]),
             expected_regret=decision.expected_regret(preferred),
             **self._family_figures(),
+            no_preference=self.no_preference(),
+            notice=check.message if check is not None and check.misfit else None,
         )
 
     def _family_figures(self) -> dict[str, dict[str, float] | None]:

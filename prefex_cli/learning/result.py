@@ -28,6 +28,10 @@ class LearningResult:
     posterior mean ideal profile (scaled features, 0 to 1) and importances, per feature
     (None in aprel mode). With a model other than linear, p_best, preferred_id and the beta
     figures are the model's; weights_mean and weights_ci are always the linear family's.
+    no_preference: P(no preference | answers) with the no-preference component on
+    (nopreference.py; None when off); p_best then includes it. notice: the fit check's warning
+    when the answers are flagged (e.g. "these answers do not show a consistent preference
+    ..."), else None; :meth:`summary_lines` puts it beside the conclusion.
     """
 
     preferred_id: int
@@ -47,6 +51,17 @@ class LearningResult:
     family_probabilities: dict[str, float] | None = None
     ideal_mean: dict[str, float] | None = None
     importance_mean: dict[str, float] | None = None
+    no_preference: float | None = None
+    notice: str | None = None
+
+    def summary_lines(self) -> list[str]:
+        """The conclusion in words, the fit check's notice first when there is one."""
+        lines = [] if self.notice is None else [f"Note: {self.notice}"]
+        lines.append(
+            f"preferred profile {self.preferred_id} (P(best) {self.p_best_preferred:.2f}, "
+            f"expected regret {self.expected_regret:.3f})"
+        )
+        return lines
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able copy (answers as their values)."""
@@ -68,6 +83,8 @@ class LearningResult:
             "family_probabilities": _copy(self.family_probabilities),
             "ideal_mean": _copy(self.ideal_mean),
             "importance_mean": _copy(self.importance_mean),
+            "no_preference": self.no_preference,
+            "notice": self.notice,
         }
 
 

@@ -9,7 +9,7 @@ it the section.
 Every value has a documented range, checked here once (the README's protocol-key table
 repeats it): beta in (0, 100] or infer; beta_prior 0.01 <= min <= max <= 100; equal_delta in
 [0, 2]; prior_samples in [100, 1,000,000]; linear_prior in [0.01, 0.99]; fit_threshold in
-[1, 1000]; the stop rule's
+[1, 1000]; no_preference in [0, 0.99]; predictive_z in [0, 10]; the stop rule's
 values (stopping.py); seed >= 0; scoring_samples in [10, 100,000]; resample_threshold in
 (0, 1]; move_sweeps in [1, 100]. A beta above 100 on features scaled to [0, 1] is a participant
 who never errs, and more particles than a million only cost memory.
@@ -27,6 +27,7 @@ from ..yaml_section import Section
 from .acquisition import ACQUISITION_NAMES, LINEAR_ONLY_ACQUISITIONS
 from .fit import MISFIT_BAYES_FACTOR
 from .models import LEARNING_MODELS, LearningModel, resolve_model
+from .nopreference import NO_PREFERENCE_MAX, PREDICTIVE_Z_MAX
 from .pairs import PairLimits
 from .schedule import (
     APREL_SCHEDULE,
@@ -90,7 +91,10 @@ class LearnerSettings:
     family. scoring_samples: S, the equally weighted samples queries are scored on.
     resample_threshold: resample-move when ESS < threshold * M. move_sweeps: MH sweeps per
     rejuvenation. shuffle_order: which profile of a chosen pair is walked first is drawn at
-    random (seeded), so order effects in the person average out. Ranges: module doc.
+    random (seeded), so order effects in the person average out. no_preference: the prior
+    probability of "these answers carry no preference" (nopreference.py; 0: not considered,
+    the learner of before). predictive_z: the answers are flagged when the predictive check's
+    z is at or below -predictive_z (nopreference.py; 0: no check). Ranges: module doc.
     """
 
     mode: LearningMode
@@ -110,6 +114,8 @@ class LearnerSettings:
     stop: StopRule
     fit_threshold: float = MISFIT_BAYES_FACTOR
     pair_limits: PairLimits = field(default_factory=PairLimits)
+    no_preference: float = 0.0
+    predictive_z: float = 0.0
 
     def __init__(
         self,
@@ -130,6 +136,8 @@ class LearnerSettings:
         linear_prior: float = 0.5,
         stop: StopRule | None = None,
         fit_threshold: float = MISFIT_BAYES_FACTOR,
+        no_preference: float = 0.0,
+        predictive_z: float = 0.0,
     ) -> None:
         checked_mode = _mode(mode)
         defaults = MODE_DEFAULTS[checked_mode]
@@ -153,6 +161,8 @@ class LearnerSettings:
             "stop": NO_STOP if stop is None else stop,
             "fit_threshold": _in_range("fit_threshold", fit_threshold, *FIT_THRESHOLD_RANGE),
             "pair_limits": PairLimits() if pair_limits is None else pair_limits,
+            "no_preference": _in_range("no_preference", no_preference, 0.0, NO_PREFERENCE_MAX),
+            "predictive_z": _in_range("predictive_z", predictive_z, 0.0, PREDICTIVE_Z_MAX),
         }
         for name in ("exclude_asked", "shuffle_order"):
             if not isinstance(values[name], bool):
@@ -184,7 +194,7 @@ class LearnerSettings:
 
     def to_document(self) -> dict[str, Any]:
         """The settings a protocol file can hold, in the shape of its ``learning:`` section."""
-        return {
+        document: dict[str, Any] = {
             "mode": self.mode.value,
             "model": self.model.value,
             "acquisition": self.acquisition,
@@ -197,6 +207,11 @@ class LearnerSettings:
             "stop": self.stop.to_document(),
             "fit_threshold": self.fit_threshold,
         }
+        # the checks of nopreference.py, listed when on (a protocol without them reads as before)
+        for name in ("no_preference", "predictive_z"):
+            if getattr(self, name):
+                document[name] = getattr(self, name)
+        return document
 
 
 def parse_learning(section: Section) -> LearnerSettings:
@@ -224,6 +239,8 @@ def parse_learning(section: Section) -> LearnerSettings:
         "model": section.raw("model", LearningModel.AUTO.value),
         "linear_prior": section.raw("linear_prior", 0.5),
         "fit_threshold": section.raw("fit_threshold", MISFIT_BAYES_FACTOR),
+        "no_preference": section.raw("no_preference", 0.0),
+        "predictive_z": section.raw("predictive_z", 0.0),
     }
     try:
         values["stop"] = _parse_stop(section)

@@ -18,6 +18,10 @@ searches on the same seeds save about half a comparison more and no more: both t
 together (``python -m bench.tuning``, 27,675 rules) and rules on the value of the next answer
 (value.py, ``python -m bench.stop_value``); neither reaches the issue's 10 comparisons, so
 AUTO_STOP is still the earlier choice.
+
+With the no-preference component on (``learning.no_preference``, nopreference.py), no rule
+ends a session early while P(no preference | answers) >= NO_PREFERENCE_STOP: a belief that the
+answers may carry nothing is no reason to conclude (the session walks on to its maximum).
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ from typing import Any
 from ..errors import InvalidSetting
 
 MAX_COMPARISONS = 100
+#: No early stop while P(no preference) is at least this (bench/no_preference.py).
+NO_PREFERENCE_STOP = 0.05
 
 
 @dataclass(frozen=True)
@@ -77,11 +83,17 @@ class StopRule:
         return self.max_comparisons if self.max_comparisons is not None else planned
 
     def decide(
-        self, comparisons: int, p_best: float, expected_regret: float, planned: int | None = None
+        self,
+        comparisons: int,
+        p_best: float,
+        expected_regret: float,
+        planned: int | None = None,
+        no_preference: float = 0.0,
     ) -> StopDecision:
         """The decision after ``comparisons`` answers, from the preferred profile's P(best)
         and expected regret; ``planned``: the protocol's comparisons (None: no count limit
-        other than max_comparisons)."""
+        other than max_comparisons); ``no_preference``: P(no preference | answers) (module
+        doc; 0 without the component)."""
         limit = self.limit(planned) if self.enabled else planned
         if limit is not None and comparisons >= limit:
             return StopDecision(True, f"all {limit} comparisons done", comparisons)
@@ -91,6 +103,13 @@ class StopRule:
         if comparisons < self.min_comparisons:
             return StopDecision(
                 False, f"at least {self.min_comparisons} comparisons first", comparisons
+            )
+        if crossed is not None and no_preference >= NO_PREFERENCE_STOP:
+            return StopDecision(
+                False,
+                f"{crossed}, but the answers may carry no preference "
+                f"(P {no_preference:.2f} >= {NO_PREFERENCE_STOP:g})",
+                comparisons,
             )
         if crossed is not None:
             return StopDecision(True, crossed, comparisons)

@@ -227,7 +227,9 @@ class TopProfile:
 class FitRecord:
     """The learner's fit check after an answer: ``misfit`` when the answers do not fit the
     model in use, the Bayes factor of the other reward family against it, the threshold it is
-    compared with, P(linear | answers), and the one line the experimenter reads."""
+    compared with, P(linear | answers), and the one line the experimenter reads;
+    ``no_preference`` P(no preference | answers) and ``predictive_z`` the predictive check's z
+    when the protocol turns those checks on (docs/learner.md; None otherwise)."""
 
     misfit: bool
     model: str
@@ -235,6 +237,8 @@ class FitRecord:
     threshold: float
     p_linear: float
     message: str
+    no_preference: float | None = None
+    predictive_z: float | None = None
 
 
 @frozen

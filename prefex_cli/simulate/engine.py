@@ -124,14 +124,20 @@ _COLUMNS: dict[str, type] = {
     "expected_regret": float,
     "misfit": bool,
     "bayes_factor": float,
+    "no_preference": float,
+    "predictive_z": float,
 }
 
 
 def _learner_columns(learner: Learner, columns: dict[str, list[float]]) -> None:
     """The learner's own view after an answer: P(best) and expected regret of its preferred
-    profile, and its fit check (NaN / False in aprel mode)."""
+    profile, its fit check, P(no preference) (NaN when off) and the predictive check's z
+    (NaN / False in aprel mode)."""
     summary, preferred = learner.decision()
     check = learner.fit_check()
+    chance, predictive = learner.no_preference(), learner.predictive()
+    columns["no_preference"].append(np.nan if chance is None else chance)
+    columns["predictive_z"].append(np.nan if predictive is None else predictive.z)
     columns["p_best_preferred"].append(float(summary.p_best[preferred]))
     columns["expected_regret"].append(summary.expected_regret(preferred))
     columns["misfit"].append(bool(check is not None and check.misfit))

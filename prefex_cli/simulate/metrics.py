@@ -15,7 +15,9 @@ from .config import SimulationConfig
 class ParticipantTrace:
     """One participant's metrics after each comparison, each array of shape (K,) (module
     doc); ``preference``: linear or ideal; ``linear_fit``: R^2 of the least-squares linear
-    fit (with intercept) of the true rewards over the batch (1 for linear participants)."""
+    fit (with intercept) of the true rewards over the batch (1 for linear participants);
+    ``no_preference``: P(no preference | answers) (NaN when off), ``predictive_z``: the
+    predictive check's z (docs/learner.md; None in traces of before)."""
 
     index: int
     alignment: NDArray[np.float64]
@@ -31,6 +33,8 @@ class ParticipantTrace:
     preference: str = "linear"
     stopped_at: int = 0
     linear_fit: float = 1.0
+    no_preference: NDArray[np.float64] | None = None
+    predictive_z: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True)

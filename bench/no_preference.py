@@ -1,0 +1,264 @@
+"""Does the learner know when the answers carry no preference? (docs/learner.md)
+
+Runs the paper's protocol (linear model, beta inferred, no stopping, up to 16 comparisons,
+AUTO_STOP's maximum) with the no-preference component at the reference prior pi0 = 0.5 on
+these participants:
+
+- ``random``: answers that carry no preference (true beta 1e-6, a coin flip per answer);
+- ``linear5`` / ``linear2``: linear people of true beta 5 / 2;
+- ``bias03`` / ``bias1``: linear people of beta 5 with a position bias of 0.3 / 1.0 (utility
+  the second-walked profile gets; the order of each pair is randomized);
+- ``ideal``: ideal-point people of beta 5.
+
+Neither the queries nor the preferred profile depend on pi0 (nopreference.py), and
+P(no preference) for any other prior follows exactly from the one recorded at 0.5
+(logit P0 = logit pi0 + log Z0 / Z), so every prior of PRIORS, and pi0 = 0 (the learner of
+before), is evaluated on the same runs: the mean claimed P(best) of the preferred profile
+after 12 comparisons, the share of sessions ``stop: auto`` ends by comparison 12 (with the
+no-preference guard of stopping.py), top-1 and regret under ``stop: auto``, and the share
+flagged after 12 by the fit check (P(no preference) >= NO_PREFERENCE_FLAG, the predictive
+check z <= -z* for each z* of Z_THRESHOLDS, the family Bayes factor >= MISFIT_BAYES_FACTOR).
+Then the calibration of the default learner's claims on linear5 pooled (calibration.py).
+Mean over seeds (standard error across seeds). Writes its figures as JSON to
+bench/results/no_preference-<date>.json.
+
+    python -m bench.no_preference [--seeds 21,22] [--participants 40] [--jobs 1]
+                                  [--conditions random,linear5,...] [--cache DIR] [--quick]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.calibration import calibration_report
+from bench.studies import TUNING_SEEDS, Traces, mean_se, run_traces
+from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, NO_PREFERENCE_FLAG
+from prefex_cli.learning.stopping import AUTO_STOP, NO_STOP, StopRule
+from prefex_cli.protocol import load_protocol
+from prefex_cli.simulate import ParticipantTrace, SimulationConfig
+
+COMPARISONS = 12
+REFERENCE_PRIOR = 0.5
+PRIORS = (0.0, 0.5, 0.7, 0.8, 0.9)
+Z_THRESHOLDS = (1.5, 2.0, 2.5)
+RESULTS = Path(__file__).parent / "results"
+PROTOCOL = Path(__file__).parent.parent / "prefex_cli" / "protocols" / "ramella2024.yaml"
+CONDITIONS: dict[str, dict[str, Any]] = {
+    "random": {"beta": 1e-6},
+    "linear5": {"beta": 5.0},
+    "linear2": {"beta": 2.0},
+    "bias03": {"beta": 5.0, "position_bias": 0.3},
+    "bias1": {"beta": 5.0, "position_bias": 1.0},
+    "ideal": {"beta": 5.0, "preference": "ideal"},
+}
+
+
+def _logit(p: np.ndarray | float) -> np.ndarray:
+    p = np.clip(np.asarray(p, dtype=float), 1e-300, 1 - 1e-16)
+    return np.asarray(np.log(p) - np.log1p(-p))
+
+
+def at_prior(trace: ParticipantTrace, prior: float, profiles: int) -> tuple[np.ndarray, np.ndarray]:
+    """(P(no preference), claimed P(best) of the preferred profile) per comparison at prior
+    ``prior`` (0: the component off), from a trace recorded at REFERENCE_PRIOR."""
+    assert trace.no_preference is not None
+    recorded = np.asarray(trace.no_preference, dtype=float)
+    plain = (trace.p_best_preferred - recorded / profiles) / (1.0 - recorded)
+    if prior <= 0:
+        return np.zeros_like(recorded), plain
+    log_ratio = _logit(recorded) - _logit(REFERENCE_PRIOR)  # log Z0 / Z
+    chance = 1.0 / (1.0 + np.exp(-(_logit(prior) + log_ratio)))
+    return chance, (1.0 - chance) * plain + chance / profiles
+
+
+def stop_outcome(
+    trace: ParticipantTrace, rule: StopRule, chance: np.ndarray, claimed: np.ndarray
+) -> tuple[int, bool, float]:
+    """(comparisons walked, top-1, regret) under ``rule`` (bench.learning's stop_outcome with
+    the no-preference guard)."""
+    for k in range(1, len(trace.top1) + 1):
+        decision = rule.decide(
+            k, float(claimed[k - 1]), float(trace.expected_regret[k - 1]), COMPARISONS,
+            float(chance[k - 1]),
+        )  # fmt: skip
+        if decision.stop:
+            return k, bool(trace.top1[k - 1]), float(trace.regret[k - 1])
+    k = len(trace.top1)
+    return k, bool(trace.top1[k - 1]), float(trace.regret[k - 1])
+
+
+def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
+    """One seed's figures at ``prior``."""
+    k = COMPARISONS - 1
+    rows = []
+    for trace in traces:
+        chance, claimed = at_prior(trace, prior, profiles)
+        walked, top1, regret = stop_outcome(trace, AUTO_STOP, chance, claimed)
+        family = bool(trace.bayes_factor[k] >= MISFIT_BAYES_FACTOR)
+        nopref = bool(prior > 0 and chance[k] >= NO_PREFERENCE_FLAG)
+        assert trace.predictive_z is not None
+        row = {
+            "p_best_claimed_12": float(claimed[k]),
+            "p_no_preference_12": float(chance[k]),
+            "stopped_by_12": float(walked <= COMPARISONS),
+            "auto_walked": float(walked),
+            "auto_top1": float(top1),
+            "auto_regret": regret,
+            "top1_12": float(trace.top1[k]),
+            "regret_12": float(trace.regret[k]),
+            "flag_family": float(family),
+            "flag_no_preference": float(nopref),
+            "flag_no_preference_or_family": float(nopref or family),
+        }
+        for z in Z_THRESHOLDS:
+            predictive = bool(trace.predictive_z[k] <= -z)
+            row[f"flag_predictive_{z:g}"] = float(predictive)
+            row[f"flag_all_{z:g}"] = float(nopref or family or predictive)
+        rows.append(row)
+    return {name: float(np.mean([r[name] for r in rows])) for name in rows[0]}
+
+
+def walked_distribution(
+    per_seed: dict[int, Traces], prior: float, profiles: int
+) -> dict[str, float]:
+    """Median, 90th percentile and maximum of the comparisons ``stop: auto`` walks (pooled)."""
+    walked = []
+    for traces in per_seed.values():
+        for trace in traces:
+            chance, claimed = at_prior(trace, prior, profiles)
+            walked.append(stop_outcome(trace, AUTO_STOP, chance, claimed)[0])
+    array = np.array(walked, dtype=float)
+    return {
+        "median": float(np.median(array)),
+        "p90": float(np.quantile(array, 0.9)),
+        "max": float(array.max()),
+    }
+
+
+def _parse() -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", default=",".join(map(str, TUNING_SEEDS[:2])))
+    parser.add_argument("--participants", type=int, default=40)
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--conditions", default=",".join(CONDITIONS))
+    parser.add_argument("--cache", type=Path, default=None)
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    if args.quick:
+        args.participants, args.seeds = 6, str(TUNING_SEEDS[0])
+    return args
+
+
+def main() -> None:
+    args = _parse()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    names = args.conditions.split(",")
+    spec = load_protocol(PROTOCOL)
+    spec = replace(spec, learning=replace(spec.learning, no_preference=REFERENCE_PRIOR))
+    started = time.perf_counter()
+    base = SimulationConfig(
+        protocol=spec,
+        participants=args.participants,
+        comparisons=AUTO_STOP.max_comparisons,
+        model_beta=None,
+        model="linear",
+        stop=NO_STOP,
+        jobs=args.jobs,
+    )
+    profiles = base.profile_count
+    print(f"{args.participants} participants x seeds {seeds}, linear model, beta inferred\n")
+    results: dict[str, Any] = {}
+    pooled_linear: list[ParticipantTrace] = []
+    for name in names:
+        per_seed = {
+            seed: run_traces(replace(base, seed=seed, **CONDITIONS[name]), args.cache)
+            for seed in seeds
+        }
+        print(f"[{time.strftime('%H:%M:%S')}] {name} done", flush=True)
+        if name == "linear5":
+            pooled_linear = [t for traces in per_seed.values() for t in traces]
+        results[name] = {}
+        for prior in PRIORS:
+            per = [figures(traces, prior, profiles) for traces in per_seed.values()]
+            results[name][f"prior_{prior:g}"] = {
+                key: mean_se([f[key] for f in per]) for key in per[0]
+            } | {"auto_walked_distribution": walked_distribution(per_seed, prior, profiles)}
+    _print(results)
+    if pooled_linear:
+        calibrations = {}
+        for prior in (0.0, REFERENCE_PRIOR):
+            claimed = np.array(
+                [at_prior(t, prior, profiles)[1][COMPARISONS - 1] for t in pooled_linear]
+            )
+            hits = np.array([t.top1[COMPARISONS - 1] for t in pooled_linear], dtype=float)
+            calibrations[f"prior_{prior:g}"] = calibration_report(claimed, hits)
+            print(f"calibration, linear5 pooled, prior {prior:g}: " + json.dumps(
+                {k: v for k, v in calibrations[f"prior_{prior:g}"].items() if k != "bins"}
+            ))  # fmt: skip
+        results["calibration_linear5"] = calibrations
+    document = {
+        "command": "python -m bench.no_preference " + " ".join(sys.argv[1:]),
+        "seeds": seeds,
+        "participants_per_seed": args.participants,
+        "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "seconds": round(time.perf_counter() - started, 1),
+        "note": "figures are [mean over seeds, standard error across seeds]",
+        "figures": _finite(results),
+    }
+    out = (
+        args.out or RESULTS / f"no_preference-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}.json"
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(document, indent=1) + "\n")
+    print(f"\nwritten {out} ({document['seconds']:.0f} s)")
+
+
+def _print(results: dict[str, Any]) -> None:
+    keys = (
+        "p_best_claimed_12", "p_no_preference_12", "stopped_by_12", "auto_top1", "auto_regret",
+        "top1_12", "regret_12", "flag_family", "flag_no_preference_or_family",
+        "flag_predictive_2", "flag_all_2",
+    )  # fmt: skip
+    print("| condition | prior | " + " | ".join(keys) + " | auto walked median/p90/max |")
+    print("|---" * (len(keys) + 3) + "|")
+    for name, per_prior in results.items():
+        for prior, values in per_prior.items():
+            cells = [
+                f"{values[k][0]:.3f} ({values[k][1]:.3f})"
+                if math.isfinite(values[k][1])
+                else f"{values[k][0]:.3f}"
+                for k in keys
+            ]
+            d = values["auto_walked_distribution"]
+            print(
+                f"| {name} | {prior} | " + " | ".join(cells)
+                + f" | {d['median']:g}/{d['p90']:g}/{d['max']:g} |"
+            )  # fmt: skip
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
+if __name__ == "__main__":
+    main()

@@ -16,7 +16,7 @@ P(no preference) for any other prior follows exactly from the one recorded at 0.
 before), is evaluated on the same runs: the mean claimed P(best) of the preferred profile
 after 12 comparisons, the share of sessions ``stop: auto`` ends by comparison 12 (with the
 no-preference guard of stopping.py), top-1 and regret under ``stop: auto``, and the share
-flagged after 12 by the fit check (P(no preference) >= NO_PREFERENCE_FLAG, the predictive
+flagged after 12 by the fit check (Z0 / Z >= NO_PREFERENCE_BAYES_FACTOR, the predictive
 check z <= -z* for each z* of Z_THRESHOLDS, the family Bayes factor >= MISFIT_BAYES_FACTOR).
 Then the calibration of the default learner's claims on linear5 pooled (calibration.py).
 Mean over seeds (standard error across seeds). Writes its figures as JSON to
@@ -45,8 +45,8 @@ import numpy as np
 
 from bench.calibration import calibration_report
 from bench.studies import TUNING_SEEDS, Traces, mean_se, run_traces
-from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, NO_PREFERENCE_FLAG
-from prefex_cli.learning.stopping import AUTO_STOP, NO_STOP, StopRule
+from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, NO_PREFERENCE_BAYES_FACTOR
+from prefex_cli.learning.stopping import AUTO_STOP, NO_PREFERENCE_STOP, NO_STOP, StopRule
 from prefex_cli.protocol import load_protocol
 from prefex_cli.simulate import ParticipantTrace, SimulationConfig
 
@@ -63,7 +63,25 @@ CONDITIONS: dict[str, dict[str, Any]] = {
     "bias03": {"beta": 5.0, "position_bias": 0.3},
     "bias1": {"beta": 5.0, "position_bias": 1.0},
     "ideal": {"beta": 5.0, "preference": "ideal"},
+    # beta known (5): log Z0 / Z is then the Neyman-Pearson statistic of "a coin-flipper"
+    # against "a linear person of beta 5" on the pairs asked (bench/fit_power.py's argument)
+    "random_known": {"beta": 1e-6, "model_beta": 5.0},
+    "linear5_known": {"beta": 5.0, "model_beta": 5.0},
+    # the learner infers an order bias (learning.order_bias: ORDER_BIAS, belief.py)
+    "linear5_ob": {"beta": 5.0, "learning": {"order_bias": 0.5}},
+    "bias03_ob": {"beta": 5.0, "position_bias": 0.3, "learning": {"order_bias": 0.5}},
+    "bias1_ob": {"beta": 5.0, "position_bias": 1.0, "learning": {"order_bias": 0.5}},
 }
+#: (detected, fit) population pairs of the ROC section.
+ROC_PAIRS = (
+    ("random", "linear5"),
+    ("random_known", "linear5_known"),
+    ("bias1", "linear5"),
+    ("ideal", "linear5"),
+)
+FALSE_ALARMS = (0.05, 0.10)
+FACTORS = (1.5, 2.0, 3.0, 4.0)
+GUARDS = (0.05, 0.2, 0.35, 0.5, 1.01)  # 1.01: no guard
 
 
 def _logit(p: np.ndarray | float) -> np.ndarray:
@@ -85,16 +103,21 @@ def at_prior(trace: ParticipantTrace, prior: float, profiles: int) -> tuple[np.n
 
 
 def stop_outcome(
-    trace: ParticipantTrace, rule: StopRule, chance: np.ndarray, claimed: np.ndarray
+    trace: ParticipantTrace,
+    rule: StopRule,
+    chance: np.ndarray,
+    claimed: np.ndarray,
+    guard: float = NO_PREFERENCE_STOP,
 ) -> tuple[int, bool, float]:
-    """(comparisons walked, top-1, regret) under ``rule`` (bench.learning's stop_outcome with
-    the no-preference guard)."""
+    """(comparisons walked, top-1, regret) under ``rule`` (bench.learning's stop_outcome) with
+    the no-preference guard at ``guard`` (stopping.py's NO_PREFERENCE_STOP by default)."""
+    limit = rule.limit(COMPARISONS)
     for k in range(1, len(trace.top1) + 1):
         decision = rule.decide(
-            k, float(claimed[k - 1]), float(trace.expected_regret[k - 1]), COMPARISONS,
-            float(chance[k - 1]),
-        )  # fmt: skip
-        if decision.stop:
+            k, float(claimed[k - 1]), float(trace.expected_regret[k - 1]), COMPARISONS
+        )
+        held = limit is not None and k < limit and chance[k - 1] >= guard
+        if decision.stop and not held:
             return k, bool(trace.top1[k - 1]), float(trace.regret[k - 1])
     k = len(trace.top1)
     return k, bool(trace.top1[k - 1]), float(trace.regret[k - 1])
@@ -108,7 +131,8 @@ def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
         chance, claimed = at_prior(trace, prior, profiles)
         walked, top1, regret = stop_outcome(trace, AUTO_STOP, chance, claimed)
         family = bool(trace.bayes_factor[k] >= MISFIT_BAYES_FACTOR)
-        nopref = bool(prior > 0 and chance[k] >= NO_PREFERENCE_FLAG)
+        log_factor = float(_logit(trace.no_preference[k]) - _logit(REFERENCE_PRIOR))
+        nopref = bool(prior > 0 and log_factor >= math.log(NO_PREFERENCE_BAYES_FACTOR))
         assert trace.predictive_z is not None
         row = {
             "p_best_claimed_12": float(claimed[k]),
@@ -127,6 +151,14 @@ def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
             predictive = bool(trace.predictive_z[k] <= -z)
             row[f"flag_predictive_{z:g}"] = float(predictive)
             row[f"flag_all_{z:g}"] = float(nopref or family or predictive)
+        for factor in FACTORS:
+            row[f"flag_bf_{factor:g}"] = float(log_factor >= math.log(factor))
+        for guard in GUARDS:
+            walked_g, top1_g, regret_g = stop_outcome(trace, AUTO_STOP, chance, claimed, guard)
+            row[f"stopped_by_12_guard_{guard:g}"] = float(walked_g <= COMPARISONS)
+            row[f"auto_walked_guard_{guard:g}"] = float(walked_g)
+            row[f"auto_top1_guard_{guard:g}"] = float(top1_g)
+            row[f"auto_regret_guard_{guard:g}"] = regret_g
         rows.append(row)
     return {name: float(np.mean([r[name] for r in rows])) for name in rows[0]}
 
@@ -183,12 +215,17 @@ def main() -> None:
     print(f"{args.participants} participants x seeds {seeds}, linear model, beta inferred\n")
     results: dict[str, Any] = {}
     pooled_linear: list[ParticipantTrace] = []
+    last_traces: dict[str, list[ParticipantTrace]] = {}
     for name in names:
-        per_seed = {
-            seed: run_traces(replace(base, seed=seed, **CONDITIONS[name]), args.cache)
-            for seed in seeds
-        }
+        fields = dict(CONDITIONS[name])
+        learning = fields.pop("learning", {})
+        config = replace(base, **fields)
+        if learning:
+            changed = replace(spec.learning, **learning)
+            config = replace(config, protocol=replace(spec, learning=changed))
+        per_seed = {seed: run_traces(replace(config, seed=seed), args.cache) for seed in seeds}
         print(f"[{time.strftime('%H:%M:%S')}] {name} done", flush=True)
+        last_traces[name] = [t for traces in per_seed.values() for t in traces]
         if name == "linear5":
             pooled_linear = [t for traces in per_seed.values() for t in traces]
         results[name] = {}
@@ -198,6 +235,7 @@ def main() -> None:
                 key: mean_se([f[key] for f in per]) for key in per[0]
             } | {"auto_walked_distribution": walked_distribution(per_seed, prior, profiles)}
     _print(results)
+    results["roc"] = _roc(last_traces)
     if pooled_linear:
         calibrations = {}
         for prior in (0.0, REFERENCE_PRIOR):
@@ -225,6 +263,41 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(document, indent=1) + "\n")
     print(f"\nwritten {out} ({document['seconds']:.0f} s)")
+
+
+def _roc(traces: dict[str, list[ParticipantTrace]]) -> dict[str, Any]:
+    """Detection of one population at the false-alarm rates FALSE_ALARMS on another (the
+    threshold chosen on the fit population itself: the best any threshold on that statistic
+    could do), for log Z0 / Z (the no-preference Bayes factor) and for -z (the predictive
+    check), after 12 comparisons, pooled over seeds, with binomial standard errors."""
+    k = COMPARISONS - 1
+    statistics = {
+        "log_bf_no_preference": lambda t: _logit(t.no_preference[k]) - _logit(REFERENCE_PRIOR),
+        "minus_predictive_z": lambda t: -float(t.predictive_z[k]),
+    }
+    out: dict[str, Any] = {}
+    print("\n| detected | against | statistic | false alarms | detected (se) | AUC |")
+    print("|---|---|---|---|---|---|")
+    for detected, fit in ROC_PAIRS:
+        if detected not in traces or fit not in traces:
+            continue
+        for name, statistic in statistics.items():
+            positive = np.array([float(statistic(t)) for t in traces[detected]])
+            negative = np.array([float(statistic(t)) for t in traces[fit]])
+            auc = float(np.mean(positive[:, None] > negative[None, :]))
+            auc += 0.5 * float(np.mean(positive[:, None] == negative[None, :]))
+            rows = {}
+            for rate in FALSE_ALARMS:
+                threshold = float(np.quantile(negative, 1.0 - rate))
+                power = float(np.mean(positive > threshold))
+                se = math.sqrt(power * (1 - power) / len(positive))
+                rows[f"{rate:g}"] = {"threshold": threshold, "detected": power, "se": se}
+                print(
+                    f"| {detected} | {fit} | {name} | {rate:g} | {power:.3f} ({se:.3f}) | "
+                    f"{auc:.3f} |"
+                )
+            out[f"{detected}_vs_{fit}_{name}"] = {"auc": auc, "at_false_alarms": rows}
+    return out
 
 
 def _print(results: dict[str, Any]) -> None:

@@ -14,6 +14,13 @@ exp(2 (acceptance - 0.325)) (capped at 2), which holds the acceptance rate in 25
 (above only when the posterior is so broad that even capped steps, near-independent draws on
 the sphere, are accepted more often; e.g. beta 1).
 
+Order bias (``order_bias`` sigma_b > 0, off by default): each particle also carries b, the
+utility the second-walked profile gets for free (prior N(0, sigma_b^2), drawn from a stream of
+its own, ORDER_PRIOR, so w and beta draw as without it), and an answer to the pair (A, B) as
+walked has z = beta (w . (phi_A - phi_B) - b). The MH sweep moves b with a Gaussian random walk
+of step s sigma_b beside w and beta, accepted with the prior ratio. P(best) and the queries use
+w and beta alone (b shifts every pair's preference by the same amount).
+
 Every random draw comes from a stream keyed by the number of answers (see streams.py), so the
 particles are a deterministic function of the seed and the answers.
 """
@@ -53,6 +60,7 @@ class ParticleBelief:
         dimension: int,
         resample_threshold: float = 0.5,
         move_sweeps: int = 5,
+        order_bias: float = 0.0,
     ) -> None:
         rng = streams.generator(Purpose.PRIOR, 0)
         self.streams = streams
@@ -66,6 +74,12 @@ class ParticleBelief:
             self.beta = np.exp(rng.uniform(*self.log_beta_bounds, size=sample_count))
         else:
             self.beta = np.full(sample_count, float(beta))
+        self.order_bias = order_bias
+        self.bias: NDArray[np.float64] | None = None
+        if order_bias > 0:
+            bias_rng = streams.generator(Purpose.ORDER_PRIOR, 0)
+            self.bias = order_bias * bias_rng.standard_normal(sample_count)
+        self.order_signs = np.zeros(0)  # the coefficient of b in each signed z: -sign
         self.log_weight = np.zeros(sample_count)
         self.log_likelihood = np.zeros(sample_count)
         self.signed_differences = np.zeros((0, dimension))
@@ -87,9 +101,10 @@ class ParticleBelief:
         """Add one answer: ``difference`` = phi_i - phi_j (6,), ``code`` +1 / -1 / 0."""
         step = len(self.equal)
         signed = answer_sign(code) * difference
-        increment = signed_log_likelihood(
-            self.beta * (self.w @ signed), code == 0, self.equal_delta
-        )
+        utility = self.w @ signed
+        if self.bias is not None:
+            utility = utility - answer_sign(code) * self.bias
+        increment = signed_log_likelihood(self.beta * utility, code == 0, self.equal_delta)
         previous = self.log_weight - logsumexp(self.log_weight)
         predictive = float(logsumexp(previous + increment))
         self.log_evidence += predictive
@@ -98,6 +113,7 @@ class ParticleBelief:
         self.log_likelihood = self.log_likelihood + increment
         self.signed_differences = np.vstack([self.signed_differences, signed[None, :]])
         self.equal = np.append(self.equal, code == 0)
+        self.order_signs = np.append(self.order_signs, -answer_sign(code))
         self.ess = effective_sample_size(self.weights())
         if self.ess < self.resample_threshold * self.sample_count:
             self._resample_move(self.streams.generator(Purpose.BELIEF, step + 1))
@@ -118,7 +134,10 @@ class ParticleBelief:
         return self.w[index], self.beta[index]
 
     def _full_log_likelihood(
-        self, w: NDArray[np.float64], beta: NDArray[np.float64]
+        self,
+        w: NDArray[np.float64],
+        beta: NDArray[np.float64],
+        bias: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """sum_k log P(D_k | w_m, beta_m) (M,), for the MH moves.
 
@@ -133,6 +152,8 @@ class ParticleBelief:
         for start in range(0, w.shape[0], rows):
             block = slice(start, start + rows)
             signed_z = w[block].astype(np.float32) @ differences
+            if bias is not None:
+                signed_z += np.outer(bias[block], self.order_signs).astype(np.float32)
             signed_z *= beta[block].astype(np.float32)[:, None]
             terms = signed_log_likelihood(signed_z, self.equal[None, :], self.equal_delta)
             total[block] = terms.sum(axis=1, dtype=np.float64)
@@ -141,12 +162,14 @@ class ParticleBelief:
     def _resample_move(self, rng: np.random.Generator) -> None:
         index = systematic_resample(self.weights(), self.sample_count, rng)
         self.w, self.beta = self.w[index], self.beta[index]
+        if self.bias is not None:
+            self.bias = self.bias[index]
         spread = float(np.sqrt(max(1.0 - np.sum(np.mean(self.w, axis=0) ** 2), 1e-6)))
         if self._spread is not None:
             self.step *= spread / self._spread
         self._spread = spread
         # recomputed (not indexed) so current and proposed values come from the same sums
-        self.log_likelihood = self._full_log_likelihood(self.w, self.beta)
+        self.log_likelihood = self._full_log_likelihood(self.w, self.beta, self.bias)
         self.log_weight = np.zeros(self.sample_count)
         rates = [self._sweep(rng) for _ in range(self.move_sweeps)]
         self.acceptance = float(np.mean(rates))
@@ -165,9 +188,17 @@ class ParticleBelief:
             low, high = self.log_beta_bounds
             inside = (log_beta >= low) & (log_beta <= high)
             proposed_beta = np.exp(np.clip(log_beta, low, high))
-        proposed_ll = self._full_log_likelihood(proposed_w, proposed_beta)
+        proposed_bias: NDArray[np.float64] | None = None
+        log_prior_ratio: NDArray[np.float64] | float = 0.0
+        if self.bias is not None:
+            scale = self.order_bias
+            proposed_bias = self.bias + self.step * scale * rng.standard_normal(self.sample_count)
+            log_prior_ratio = (self.bias**2 - proposed_bias**2) / (2.0 * scale**2)
+        proposed_ll = self._full_log_likelihood(proposed_w, proposed_beta, proposed_bias)
         log_u = np.log(rng.random(self.sample_count))
-        accept = inside & (log_u < proposed_ll - self.log_likelihood)
+        accept = inside & (log_u < proposed_ll - self.log_likelihood + log_prior_ratio)
+        if self.bias is not None and proposed_bias is not None:
+            self.bias = np.where(accept, proposed_bias, self.bias)
         np.copyto(self.w, proposed_w, where=accept[:, None])
         self.beta = np.where(accept, proposed_beta, self.beta)
         self.log_likelihood = np.where(accept, proposed_ll, self.log_likelihood)

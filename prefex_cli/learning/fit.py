@@ -17,10 +17,12 @@ is no proof of fit (README, "How the learner works").
 
 Two absolute checks come before the family comparison when the protocol turns them on
 (nopreference.py, docs/learner.md): with ``learning.no_preference`` the answers are flagged
-when P(no preference | answers) >= NO_PREFERENCE_FLAG ("these answers do not show a
-consistent preference"), and with ``learning.predictive_z`` when the predictive check's z is
-at or below -predictive_z (the answers were less predictable than the model in use expects).
-These flag the ``average`` model too.
+when the Bayes factor Z0 / Z of "no preference" against the model in use is at least
+NO_PREFERENCE_BAYES_FACTOR ("these answers do not show a consistent preference"), with
+``learning.predictive_z`` when the predictive check's z is at or below -predictive_z (the
+answers were less predictable than the model in use expects), and with ``learning.order_bias``
+when the inferred order bias b is strong (|E[b]| >= ORDER_BIAS_FLAG and >= 2 sd(b)). These
+flag the ``average`` model too.
 """
 
 from __future__ import annotations
@@ -33,9 +35,12 @@ import numpy as np
 from .models import LearningModel
 
 MISFIT_BAYES_FACTOR = 2.0  # bench/tuning.py
-#: Flag "no consistent preference" at this P(no preference | answers) (bench/no_preference.py).
-NO_PREFERENCE_FLAG = 0.5
+#: Flag "no consistent preference" when the Bayes factor Z0 / Z of no preference against the
+#: model in use is at least this (bench/no_preference.py; independent of the prior pi0).
+NO_PREFERENCE_BAYES_FACTOR = 2.0
 NO_PREFERENCE_MESSAGE = "these answers do not show a consistent preference"
+#: Flag an order effect when |E[b]| >= ORDER_BIAS_FLAG and |E[b]| >= 2 sd(b) (docs/learner.md).
+ORDER_BIAS_FLAG = 0.3
 FAMILY_NAMES = {LearningModel.LINEAR: "a linear", LearningModel.IDEAL: "an ideal-point"}
 
 
@@ -54,6 +59,7 @@ class FitCheck:
     message: str
     no_preference: float | None = None
     predictive_z: float | None = None
+    order_bias: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         document: dict[str, Any] = {
@@ -64,7 +70,7 @@ class FitCheck:
             "p_linear": round(self.p_linear, 4),
             "message": self.message,
         }
-        for name in ("no_preference", "predictive_z"):
+        for name in ("no_preference", "predictive_z", "order_bias"):
             value = getattr(self, name)
             if value is not None:
                 document[name] = round(value, 4)
@@ -80,14 +86,21 @@ def fit_check(
     no_preference: float | None = None,
     predictive_z: float | None = None,
     predictive_threshold: float = 0.0,
+    order_bias: tuple[float, float] | None = None,
+    no_preference_factor: float | None = None,
 ) -> FitCheck:
     """The :class:`FitCheck` of ``model`` (resolved: linear, ideal or average), with the
     absolute checks first when given (module doc)."""
     check = family_check(model, log_evidence_linear, log_evidence_ideal, p_linear, threshold)
-    if no_preference is not None and no_preference >= NO_PREFERENCE_FLAG:
+    check = replace(check, order_bias=None if order_bias is None else order_bias[0])
+    if (
+        no_preference is not None
+        and no_preference_factor is not None
+        and no_preference_factor >= NO_PREFERENCE_BAYES_FACTOR
+    ):
         message = (
-            f"{NO_PREFERENCE_MESSAGE} (P(no preference) {no_preference:.2f}); "
-            "P(best) is near chance"
+            f"{NO_PREFERENCE_MESSAGE} (P(no preference) {no_preference:.2f}, Bayes factor "
+            f"{no_preference_factor:.1f}); P(best) is near chance"
         )
         return replace(
             check,
@@ -96,6 +109,17 @@ def fit_check(
             no_preference=no_preference,
             predictive_z=predictive_z,
         )
+    if order_bias is not None and abs(order_bias[0]) >= max(ORDER_BIAS_FLAG, 2 * order_bias[1]):
+        mean, sd = order_bias
+        message = (
+            f"the answers follow the walking order: the profile walked "
+            f"{'second' if mean > 0 else 'first'} gains {abs(mean):.2f} (sd {sd:.2f}) of utility "
+            "whatever it is; the learner allows for it, but the answers say less"
+        )
+        return replace(
+            check, misfit=True, message=message, no_preference=no_preference,
+            predictive_z=predictive_z,
+        )  # fmt: skip
     if (
         predictive_z is not None
         and predictive_threshold > 0

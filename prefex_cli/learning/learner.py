@@ -264,16 +264,23 @@ class Learner:
             return list(ideal)
         return mixture_log_predictive(linear, ideal, self.settings.linear_prior)
 
+    def no_preference_log_factor(self) -> float | None:
+        """log Z0 / Z, the Bayes factor of no preference against the model in use
+        (nopreference.py); None in aprel mode."""
+        if self.families is None:
+            return None
+        equal = [answer is Answer.EQUAL for _, _, answer in self._history]
+        log_z0 = no_preference_log_evidence(equal, self.settings.equal_delta)
+        return log_z0 - float(sum(self._model_log_predictive()))
+
     def no_preference(self) -> float | None:
         """P(no preference | answers) (nopreference.py); None when the protocol does not
         consider it (``no_preference`` 0) and in aprel mode."""
         prior = self.settings.no_preference
-        if self.families is None or prior <= 0:
+        log_factor = self.no_preference_log_factor()
+        if log_factor is None or prior <= 0:
             return None
-        equal = [answer is Answer.EQUAL for _, _, answer in self._history]
-        log_z0 = no_preference_log_evidence(equal, self.settings.equal_delta)
-        log_z = float(sum(self._model_log_predictive()))
-        return no_preference_probability(prior, log_z0, log_z)
+        return no_preference_probability(prior, log_factor, 0.0)
 
     def predictive(self) -> PredictiveCheck | None:
         """The predictive check of the answers so far under the model in use
@@ -283,12 +290,23 @@ class Learner:
         equal = [answer is Answer.EQUAL for _, _, answer in self._history]
         return predictive_check(self._model_log_predictive(), equal)
 
+    def order_bias(self) -> tuple[float, float] | None:
+        """Posterior mean and standard deviation of the order bias b (the utility the
+        second-walked profile gains; belief.py), None when it is not modelled."""
+        bias = getattr(self.belief, "bias", None)
+        if bias is None:
+            return None
+        weights = self.belief.samples()[2]
+        mean = float(weights @ bias)
+        return mean, float(np.sqrt(max(0.0, float(weights @ (bias - mean) ** 2))))
+
     def fit_check(self) -> FitCheck | None:
         """Do the answers fit the model in use (fit.py)? None in aprel mode."""
         if self.families is None:
             return None
         threshold = self.settings.predictive_z
         predictive = self.predictive() if threshold > 0 else None
+        log_factor = self.no_preference_log_factor()
         return fit_check(
             self.model,
             self.families.linear.log_evidence,
@@ -298,6 +316,10 @@ class Learner:
             no_preference=self.no_preference(),
             predictive_z=None if predictive is None else predictive.z,
             predictive_threshold=threshold,
+            order_bias=self.order_bias(),
+            no_preference_factor=(
+                None if log_factor is None else float(np.exp(min(700.0, log_factor)))
+            ),
         )
 
     def stop_decision(self, planned: int | None = None) -> StopDecision:
@@ -334,6 +356,7 @@ class Learner:
             beta_mean, beta_median = self.families.beta_summary()
         top = np.argsort(-p_best, kind="stable")[:TOP_PROFILES]
         check = self.fit_check()
+        bias = self.order_bias()
         return LearningResult(
             preferred_id=preferred,
             weights_mean=dict(zip(FEATURE_NAMES, map(float, summary.mean_direction), strict=True)),
@@ -354,6 +377,8 @@ class Learner:
             expected_regret=decision.expected_regret(preferred),
             **self._family_figures(),
             no_preference=self.no_preference(),
+            order_bias=None if bias is None else bias[0],
+            order_bias_sd=None if bias is None else bias[1],
             notice=check.message if check is not None and check.misfit else None,
         )
 
@@ -453,4 +478,5 @@ def _make_belief(settings: LearnerSettings, streams: RandomStreams, dimension: i
         dimension,
         settings.resample_threshold,
         settings.move_sweeps,
+        settings.order_bias,
     )

@@ -31,7 +31,9 @@ class LearningResult:
     no_preference: P(no preference | answers) with the no-preference component on
     (nopreference.py; None when off); p_best then includes it. notice: the fit check's warning
     when the answers are flagged (e.g. "these answers do not show a consistent preference
-    ..."), else None; :meth:`summary_lines` puts it beside the conclusion.
+    ..."), else None; :meth:`summary_lines` puts it beside the conclusion. order_bias /
+    order_bias_sd: posterior mean and sd of the utility the second-walked profile gains
+    (``learning.order_bias``; None when not modelled).
     """
 
     preferred_id: int
@@ -53,10 +55,17 @@ class LearningResult:
     importance_mean: dict[str, float] | None = None
     no_preference: float | None = None
     notice: str | None = None
+    order_bias: float | None = None
+    order_bias_sd: float | None = None
 
     def summary_lines(self) -> list[str]:
         """The conclusion in words, the fit check's notice first when there is one."""
         lines = [] if self.notice is None else [f"Note: {self.notice}"]
+        if self.order_bias is not None and self.order_bias_sd is not None:
+            lines.append(
+                f"order bias {self.order_bias:+.2f} (sd {self.order_bias_sd:.2f}): utility the "
+                "profile walked second gains"
+            )
         lines.append(
             f"preferred profile {self.preferred_id} (P(best) {self.p_best_preferred:.2f}, "
             f"expected regret {self.expected_regret:.3f})"
@@ -85,6 +94,8 @@ class LearningResult:
             "importance_mean": _copy(self.importance_mean),
             "no_preference": self.no_preference,
             "notice": self.notice,
+            "order_bias": self.order_bias,
+            "order_bias_sd": self.order_bias_sd,
         }
 
 

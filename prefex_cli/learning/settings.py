@@ -9,10 +9,10 @@ it the section.
 Every value has a documented range, checked here once (the README's protocol-key table
 repeats it): beta in (0, 100] or infer; beta_prior 0.01 <= min <= max <= 100; equal_delta in
 [0, 2]; prior_samples in [100, 1,000,000]; linear_prior in [0.01, 0.99]; fit_threshold in
-[1, 1000]; no_preference in [0, 0.99]; predictive_z in [0, 10]; the stop rule's
-values (stopping.py); seed >= 0; scoring_samples in [10, 100,000]; resample_threshold in
-(0, 1]; move_sweeps in [1, 100]. A beta above 100 on features scaled to [0, 1] is a participant
-who never errs, and more particles than a million only cost memory.
+[1, 1000]; no_preference in [0, 0.99]; predictive_z in [0, 10]; order_bias in [0, 2];
+the stop rule's values (stopping.py); seed >= 0; scoring_samples in [10, 100,000];
+resample_threshold in (0, 1]; move_sweeps in [1, 100]. A beta above 100 on features scaled to
+[0, 1] is a participant who never errs, and more particles than a million only cost memory.
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ LINEAR_PRIOR_RANGE = (0.01, 0.99)
 FIT_THRESHOLD_RANGE = (1.0, 1000.0)
 SCORING_SAMPLES_RANGE = (10, 100_000)
 MOVE_SWEEPS_RANGE = (1, 100)
+ORDER_BIAS_MAX = 2.0
 
 
 class LearningMode(enum.StrEnum):
@@ -94,7 +95,9 @@ class LearnerSettings:
     random (seeded), so order effects in the person average out. no_preference: the prior
     probability of "these answers carry no preference" (nopreference.py; 0: not considered,
     the learner of before). predictive_z: the answers are flagged when the predictive check's
-    z is at or below -predictive_z (nopreference.py; 0: no check). Ranges: module doc.
+    z is at or below -predictive_z (nopreference.py; 0: no check). order_bias: the prior
+    standard deviation of the order bias b the linear belief infers (belief.py; 0: not
+    modelled). Ranges: module doc.
     """
 
     mode: LearningMode
@@ -116,6 +119,7 @@ class LearnerSettings:
     pair_limits: PairLimits = field(default_factory=PairLimits)
     no_preference: float = 0.0
     predictive_z: float = 0.0
+    order_bias: float = 0.0
 
     def __init__(
         self,
@@ -138,6 +142,7 @@ class LearnerSettings:
         fit_threshold: float = MISFIT_BAYES_FACTOR,
         no_preference: float = 0.0,
         predictive_z: float = 0.0,
+        order_bias: float = 0.0,
     ) -> None:
         checked_mode = _mode(mode)
         defaults = MODE_DEFAULTS[checked_mode]
@@ -163,6 +168,7 @@ class LearnerSettings:
             "pair_limits": PairLimits() if pair_limits is None else pair_limits,
             "no_preference": _in_range("no_preference", no_preference, 0.0, NO_PREFERENCE_MAX),
             "predictive_z": _in_range("predictive_z", predictive_z, 0.0, PREDICTIVE_Z_MAX),
+            "order_bias": _in_range("order_bias", order_bias, 0.0, ORDER_BIAS_MAX),
         }
         for name in ("exclude_asked", "shuffle_order"):
             if not isinstance(values[name], bool):
@@ -208,7 +214,7 @@ class LearnerSettings:
             "fit_threshold": self.fit_threshold,
         }
         # the checks of nopreference.py, listed when on (a protocol without them reads as before)
-        for name in ("no_preference", "predictive_z"):
+        for name in ("no_preference", "predictive_z", "order_bias"):
             if getattr(self, name):
                 document[name] = getattr(self, name)
         return document
@@ -241,6 +247,7 @@ def parse_learning(section: Section) -> LearnerSettings:
         "fit_threshold": section.raw("fit_threshold", MISFIT_BAYES_FACTOR),
         "no_preference": section.raw("no_preference", 0.0),
         "predictive_z": section.raw("predictive_z", 0.0),
+        "order_bias": section.raw("order_bias", 0.0),
     }
     try:
         values["stop"] = _parse_stop(section)

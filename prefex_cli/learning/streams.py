@@ -24,6 +24,7 @@ class Purpose(enum.IntEnum):
     SNAPSHOT = 3
     IDEAL_PRIOR = 4
     IDEAL_BELIEF = 5
+    ORDER_PRIOR = 6
 
 
 class RandomStreams:

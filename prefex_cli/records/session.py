@@ -229,7 +229,8 @@ class FitRecord:
     model in use, the Bayes factor of the other reward family against it, the threshold it is
     compared with, P(linear | answers), and the one line the experimenter reads;
     ``no_preference`` P(no preference | answers) and ``predictive_z`` the predictive check's z
-    when the protocol turns those checks on (docs/learner.md; None otherwise)."""
+    when the protocol turns those checks on, ``order_bias`` the inferred utility of the
+    second-walked profile when modelled (docs/learner.md; None otherwise)."""
 
     misfit: bool
     model: str
@@ -239,6 +240,7 @@ class FitRecord:
     message: str
     no_preference: float | None = None
     predictive_z: float | None = None
+    order_bias: float | None = None
 
 
 @frozen

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from prefex_cli.errors import ProtocolError
-from prefex_cli.learning.fit import NO_PREFERENCE_MESSAGE, fit_check
+from prefex_cli.learning.fit import NO_PREFERENCE_BAYES_FACTOR, NO_PREFERENCE_MESSAGE, fit_check
 from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.models import LearningModel
 from prefex_cli.learning.nopreference import (
@@ -97,11 +97,16 @@ def test_the_component_changes_p_best_alone_never_the_queries_or_the_pick() -> N
 
 
 def test_answers_flagged_as_no_preference_say_so_in_the_record_and_the_result() -> None:
-    learner = _learner(0.99)
-    _walk(learner, "AB")
+    learner = _learner(0.5)
+    for answer in "AB" * 8:  # one pair, answered both ways in turn
+        learner.record(0, 1, answer)
+    log_factor = learner.no_preference_log_factor()
+    assert log_factor is not None and math.exp(log_factor) >= NO_PREFERENCE_BAYES_FACTOR
     check = learner.fit_check()
     assert check is not None and check.misfit and check.no_preference is not None
-    assert check.message.startswith(NO_PREFERENCE_MESSAGE + " (P(no preference) 0.9")
+    assert check.no_preference == pytest.approx(1 / (1 + math.exp(-log_factor)))
+    assert check.message.startswith(NO_PREFERENCE_MESSAGE + " (P(no preference) 0.")
+    assert ", Bayes factor " in check.message
     assert check.message.endswith("; P(best) is near chance")
     result = learner.result()
     assert result.notice == check.message
@@ -164,3 +169,23 @@ def test_the_protocol_keys_and_their_ranges() -> None:
         with pytest.raises(ProtocolError) as caught:
             protocol_from_text(f"learning:\n  {text}\n")
         assert message in str(caught.value)
+
+
+def test_answers_that_always_take_the_second_profile_show_an_order_bias() -> None:
+    features = np.random.default_rng(5).random((12, 6))
+    settings = LearnerSettings(
+        prior_samples=2000, scoring_samples=200, seed=5, order_bias=0.5, model="linear"
+    )
+    learner = Learner(features, settings)
+    _walk(learner, "B" * 12)
+    bias = learner.order_bias()
+    assert bias is not None and bias[0] >= 0.3 and bias[0] >= 2 * bias[1]
+    check = learner.fit_check()
+    assert check is not None and check.misfit and check.order_bias == pytest.approx(bias[0])
+    assert check.message.startswith("the answers follow the walking order: the profile walked "
+                                    "second gains ")  # fmt: skip
+    result = learner.result()
+    assert result.order_bias == pytest.approx(bias[0])
+    assert result.summary_lines()[1].startswith(f"order bias {bias[0]:+.2f} (sd ")
+    plain = _learner(0.0)
+    assert plain.order_bias() is None and plain.result().order_bias is None

@@ -58,7 +58,7 @@ MISTAKES = [
         HEADER + "axes:\n  learning.acquistion: [auto]\n",
         "axes.learning.acquistion: unknown key (known keys here: acquisition, beta, "
         "beta_prior, equal_delta, exclude_asked, fit_threshold, linear_prior, mode, model, "
-        "no_preference, predictive_z, "
+        "no_preference, order_bias, predictive_z, "
         "prior_samples, stop)",
     ),
     (

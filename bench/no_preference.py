@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.calibration import calibration_report
+from bench.calibration import calibration_report, print_reliability
 from bench.studies import TUNING_SEEDS, Traces, mean_se, run_traces
 from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, NO_PREFERENCE_BAYES_FACTOR
 from prefex_cli.learning.stopping import AUTO_STOP, NO_PREFERENCE_STOP, NO_STOP, StopRule
@@ -146,6 +146,9 @@ def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
             "flag_family": float(family),
             "flag_no_preference": float(nopref),
             "flag_no_preference_or_family": float(nopref or family),
+            # the fit check as the learner ran it at the reference prior (with the order-bias
+            # flag when the learner infers b)
+            "flag_runtime": float(trace.misfit[k]),
         }
         for z in Z_THRESHOLDS:
             predictive = bool(trace.predictive_z[k] <= -z)
@@ -244,6 +247,8 @@ def main() -> None:
             )
             hits = np.array([t.top1[COMPARISONS - 1] for t in pooled_linear], dtype=float)
             calibrations[f"prior_{prior:g}"] = calibration_report(claimed, hits)
+            print(f"\nreliability, linear5 pooled, prior {prior:g}:")
+            print_reliability(calibrations[f"prior_{prior:g}"]["bins"])
             print(f"calibration, linear5 pooled, prior {prior:g}: " + json.dumps(
                 {k: v for k, v in calibrations[f"prior_{prior:g}"].items() if k != "bins"}
             ))  # fmt: skip
@@ -304,7 +309,7 @@ def _print(results: dict[str, Any]) -> None:
     keys = (
         "p_best_claimed_12", "p_no_preference_12", "stopped_by_12", "auto_top1", "auto_regret",
         "top1_12", "regret_12", "flag_family", "flag_no_preference_or_family",
-        "flag_predictive_2", "flag_all_2",
+        "flag_predictive_2", "flag_all_2", "flag_runtime",
     )  # fmt: skip
     print("| condition | prior | " + " | ".join(keys) + " | auto walked median/p90/max |")
     print("|---" * (len(keys) + 3) + "|")

@@ -108,6 +108,8 @@ def show(
     with as_command():
         spec = load_protocol(path)
         typer.echo(yaml.safe_dump(spec.to_dict(), sort_keys=False), nl=False)
+        for line in spec.learning.stop.length_lines(spec.comparisons):
+            typer.echo(f"# {line}")
 
 
 @protocol_app.command("prior")

@@ -130,6 +130,23 @@ class StopRule:
             parts.append(f"expected regret {expected_regret:.3f} > {self.expected_regret:g}")
         return "; ".join(parts)
 
+    def length_lines(self, planned: int) -> list[str]:
+        """How long a session under this rule is, for ``prefex protocol show``: the maximum
+        the protocol states, and the measured distribution of comparisons for a rule in
+        MEASURED_LENGTHS (none for ``stop: none``)."""
+        if not self.enabled:
+            return []
+        limit = self.limit(planned)
+        lines = [f"learning.stop: a session walks at most {limit} comparisons"]
+        measured = MEASURED_LENGTHS.get(self)
+        if measured is not None:
+            median, p90, most, source = measured
+            lines.append(
+                f"measured: median {median:g}, 90th percentile {p90:g}, maximum {most:g} "
+                f"comparisons ({source})"
+            )
+        return lines
+
     def to_document(self) -> str | dict[str, Any]:
         """``none``, or the rule as a protocol's ``learning.stop`` mapping."""
         if not self.enabled:
@@ -160,6 +177,14 @@ def _check_whole(name: str, value: object, low: int, high: int) -> None:
 NO_STOP = StopRule()
 #: ``stop: auto`` (measured: README, "How the learner works").
 AUTO_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=16)  # bench/tuning.py
+#: A rule whose 90th percentile is its stated maximum of 14, as good as fixed 12 on the tuning
+#: seeds (docs/learner.md, "A plannable day"): set it as a learning.stop mapping.
+PLANNABLE_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=14)
+#: Measured comparisons walked (median, 90th percentile, maximum, where measured).
+MEASURED_LENGTHS: dict[StopRule, tuple[float, float, float, str]] = {
+    AUTO_STOP: (11, 16, 16, "linear people of beta 5, beta inferred; bench.no_preference"),
+    PLANNABLE_STOP: (11, 14, 14, "linear people of beta 5, beta inferred; bench.no_preference"),
+}
 STOP_KEYS = ("p_best", "expected_regret", "min_comparisons", "max_comparisons")
 
 

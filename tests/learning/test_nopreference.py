@@ -4,6 +4,7 @@ fit check, the stopping rule and the protocol."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +20,7 @@ from prefex_cli.learning.nopreference import (
     predictive_check,
 )
 from prefex_cli.learning.settings import LearnerSettings
-from prefex_cli.learning.stopping import NO_PREFERENCE_STOP, StopRule
+from prefex_cli.learning.stopping import AUTO_STOP, MEASURED_LENGTHS, NO_PREFERENCE_STOP, StopRule
 from prefex_cli.protocol import protocol_from_text
 
 
@@ -189,3 +190,27 @@ def test_answers_that_always_take_the_second_profile_show_an_order_bias() -> Non
     assert result.summary_lines()[1].startswith(f"order bias {bias[0]:+.2f} (sd ")
     plain = _learner(0.0)
     assert plain.order_bias() is None and plain.result().order_bias is None
+
+
+def test_protocol_show_states_the_stopping_rule_s_maximum_and_its_measured_lengths(
+    tmp_path: Path,
+) -> None:
+    from typer.testing import CliRunner
+
+    from prefex_cli.cli.main import app
+
+    path = tmp_path / "p.yaml"
+    path.write_text("learning:\n  stop: auto\n", encoding="utf-8")
+    shown = CliRunner().invoke(app, ["protocol", "show", str(path)]).stdout
+    median, p90, most, source = MEASURED_LENGTHS[AUTO_STOP]
+    assert shown.endswith(
+        "# learning.stop: a session walks at most 16 comparisons\n"
+        f"# measured: median {median:g}, 90th percentile {p90:g}, maximum {most:g} comparisons "
+        f"({source})\n"
+    )
+    assert protocol_from_text(shown, "shown.yaml").learning.stop == AUTO_STOP
+    plain = tmp_path / "q.yaml"
+    plain.write_text("name: q\n", encoding="utf-8")
+    assert "#" not in CliRunner().invoke(app, ["protocol", "show", str(plain)]).stdout
+    custom = StopRule(p_best=0.6, min_comparisons=4)
+    assert custom.length_lines(12) == ["learning.stop: a session walks at most 12 comparisons"]

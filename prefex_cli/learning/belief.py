@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .graded import graded_log_likelihood
 from .likelihood import answer_sign, signed_log_likelihood
 from .sampling import (
     effective_sample_size,
@@ -80,6 +81,7 @@ class ParticleBelief:
             bias_rng = streams.generator(Purpose.ORDER_PRIOR, 0)
             self.bias = order_bias * bias_rng.standard_normal(sample_count)
         self.order_signs = np.zeros(0)  # the coefficient of b in each signed z: -sign
+        self.magnitudes = np.zeros(0, dtype=int)  # a graded answer's |grade|, -1 if not graded
         self.log_weight = np.zeros(sample_count)
         self.log_likelihood = np.zeros(sample_count)
         self.signed_differences = np.zeros((0, dimension))
@@ -97,14 +99,20 @@ class ParticleBelief:
     def sample_count(self) -> int:
         return int(self.w.shape[0])
 
-    def record(self, difference: NDArray[np.float64], code: int) -> None:
-        """Add one answer: ``difference`` = phi_i - phi_j (6,), ``code`` +1 / -1 / 0."""
+    def record(self, difference: NDArray[np.float64], code: int, grade: int | None = None) -> None:
+        """Add one answer: ``difference`` = phi_i - phi_j (6,), ``code`` +1 / -1 / 0, or a
+        graded answer ``grade`` in -2..2 (graded.py; ``code`` is then its sign)."""
         step = len(self.equal)
+        if grade is not None:
+            code = int(np.sign(grade))
         signed = answer_sign(code) * difference
         utility = self.w @ signed
         if self.bias is not None:
             utility = utility - answer_sign(code) * self.bias
-        increment = signed_log_likelihood(self.beta * utility, code == 0, self.equal_delta)
+        if grade is None:
+            increment = signed_log_likelihood(self.beta * utility, code == 0, self.equal_delta)
+        else:
+            increment = graded_log_likelihood(self.beta * utility, abs(grade))
         previous = self.log_weight - logsumexp(self.log_weight)
         predictive = float(logsumexp(previous + increment))
         self.log_evidence += predictive
@@ -112,7 +120,8 @@ class ParticleBelief:
         self.log_weight = self.log_weight + increment
         self.log_likelihood = self.log_likelihood + increment
         self.signed_differences = np.vstack([self.signed_differences, signed[None, :]])
-        self.equal = np.append(self.equal, code == 0)
+        self.equal = np.append(self.equal, code == 0 and grade is None)
+        self.magnitudes = np.append(self.magnitudes, -1 if grade is None else abs(grade))
         self.order_signs = np.append(self.order_signs, -answer_sign(code))
         self.ess = effective_sample_size(self.weights())
         if self.ess < self.resample_threshold * self.sample_count:
@@ -147,6 +156,7 @@ class ParticleBelief:
         the page faults of fresh large arrays. Current and proposed states both use this.
         """
         differences = self.signed_differences.T.astype(np.float32)
+        graded = self.magnitudes >= 0
         total = np.empty(w.shape[0])
         rows = max(256, BLOCK_BYTES // (4 * max(1, differences.shape[1])))
         for start in range(0, w.shape[0], rows):
@@ -156,6 +166,9 @@ class ParticleBelief:
                 signed_z += np.outer(bias[block], self.order_signs).astype(np.float32)
             signed_z *= beta[block].astype(np.float32)[:, None]
             terms = signed_log_likelihood(signed_z, self.equal[None, :], self.equal_delta)
+            if graded.any():
+                grades = graded_log_likelihood(signed_z, np.maximum(self.magnitudes, 0)[None, :])
+                terms = np.where(graded[None, :], grades, terms)
             total[block] = terms.sum(axis=1, dtype=np.float64)
         return total
 

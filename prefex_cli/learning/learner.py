@@ -45,6 +45,7 @@ from .average import Families
 from .belief import ParticleBelief
 from .decision import RewardChunk, RewardSummary, summarize_rewards
 from .fit import FitCheck, fit_check
+from .graded import GRADES, no_preference_log_probability
 from .ideal import CHUNK, IdealPointBelief
 from .likelihood import answer_code, require_equal_delta
 from .models import LearningModel
@@ -108,6 +109,7 @@ class Learner:
         self.belief: Belief = _make_belief(settings, self.streams, features.shape[1])
         self.families = _make_families(settings, self.streams, self.belief, features)
         self._history: list[tuple[int, int, Answer]] = []
+        self._grades: list[int | None] = []
         self._query: tuple[int, tuple[int, int]] | None = None
         self._summary: tuple[int, BeliefSummary] | None = None
         self._decision: tuple[int, RewardSummary, int] | None = None
@@ -181,8 +183,18 @@ class Learner:
             return AcquisitionContext(w, beta, self.features, pairs, rng)
         return AcquisitionContext.from_rewards(rewards, beta, self.features, pairs, rng, labels)
 
-    def record(self, i: int, j: int, answer: Answer | str) -> None:
-        """Record the answer to the pair (i, j): A means profile i preferred, B profile j."""
+    def record(self, i: int, j: int, answer: Answer | str | None, grade: int | None = None) -> None:
+        """Record the answer to the pair (i, j): A means profile i preferred, B profile j.
+        With ``learning.answers: graded``, ``grade`` in -2..2 (graded.py) instead: the answer
+        is then its sign (``answer`` is ignored; pass None)."""
+        if grade is not None:
+            if self.settings.answers != "graded" or not isinstance(self.belief, ParticleBelief):
+                raise UsageError("a graded answer needs learning.answers: graded (prefex mode)")
+            if isinstance(grade, bool) or grade not in GRADES:
+                raise UsageError(f"a grade must be one of 2, 1, 0, -1, -2, got {grade!r}")
+            answer = Answer.A if grade > 0 else Answer.B if grade < 0 else Answer.EQUAL
+        if answer is None:
+            raise UsageError("an answer (A, B or equal) is needed")
         for name, index in (("i", i), ("j", j)):
             if (
                 isinstance(index, bool)
@@ -199,7 +211,11 @@ class Learner:
         if code == 0:
             require_equal_delta(self.settings.equal_delta)
         started = time.perf_counter()
-        self.belief.record(self.features[i] - self.features[j], code)
+        if grade is not None and isinstance(self.belief, ParticleBelief):
+            self.belief.record(self.features[i] - self.features[j], code, int(grade))
+        else:
+            self.belief.record(self.features[i] - self.features[j], code)
+        self._grades.append(None if grade is None else int(grade))
         if self.families is not None:
             self.families.ideal.record(int(i), int(j), code)
         self._history.append((int(i), int(j), Answer(answer)))
@@ -269,8 +285,15 @@ class Learner:
         (nopreference.py); None in aprel mode."""
         if self.families is None:
             return None
-        equal = [answer is Answer.EQUAL for _, _, answer in self._history]
-        log_z0 = no_preference_log_evidence(equal, self.settings.equal_delta)
+        equal = [
+            answer is Answer.EQUAL and grade is None
+            for (_, _, answer), grade in zip(self._history, self._grades, strict=True)
+        ]
+        strict = [grade is None for grade in self._grades]
+        log_z0 = no_preference_log_evidence(
+            [e for e, s in zip(equal, strict, strict=True) if s], self.settings.equal_delta
+        )
+        log_z0 += sum(no_preference_log_probability(g) for g in self._grades if g is not None)
         return log_z0 - float(sum(self._model_log_predictive()))
 
     def no_preference(self) -> float | None:
@@ -287,8 +310,12 @@ class Learner:
         (nopreference.py); None in aprel mode."""
         if self.families is None:
             return None
-        equal = [answer is Answer.EQUAL for _, _, answer in self._history]
-        return predictive_check(self._model_log_predictive(), equal)
+        # "about equal" and graded answers are left out (nopreference.py)
+        left_out = [
+            answer is Answer.EQUAL or grade is not None
+            for (_, _, answer), grade in zip(self._history, self._grades, strict=True)
+        ]
+        return predictive_check(self._model_log_predictive(), left_out)
 
     def order_bias(self) -> tuple[float, float] | None:
         """Posterior mean and standard deviation of the order bias b (the utility the

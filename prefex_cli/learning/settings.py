@@ -48,6 +48,7 @@ FIT_THRESHOLD_RANGE = (1.0, 1000.0)
 SCORING_SAMPLES_RANGE = (10, 100_000)
 MOVE_SWEEPS_RANGE = (1, 100)
 ORDER_BIAS_MAX = 2.0
+ANSWER_KINDS = ("binary", "graded")
 
 
 class LearningMode(enum.StrEnum):
@@ -97,7 +98,8 @@ class LearnerSettings:
     the learner of before). predictive_z: the answers are flagged when the predictive check's
     z is at or below -predictive_z (nopreference.py; 0: no check). order_bias: the prior
     standard deviation of the order bias b the linear belief infers (belief.py; 0: not
-    modelled). Ranges: module doc.
+    modelled). answers: ``binary`` (A / B / about equal) or ``graded`` (five grades, graded.py).
+    Ranges: module doc.
     """
 
     mode: LearningMode
@@ -120,6 +122,7 @@ class LearnerSettings:
     no_preference: float = 0.0
     predictive_z: float = 0.0
     order_bias: float = 0.0
+    answers: str = "binary"
 
     def __init__(
         self,
@@ -143,6 +146,7 @@ class LearnerSettings:
         no_preference: float = 0.0,
         predictive_z: float = 0.0,
         order_bias: float = 0.0,
+        answers: str = "binary",
     ) -> None:
         checked_mode = _mode(mode)
         defaults = MODE_DEFAULTS[checked_mode]
@@ -169,6 +173,7 @@ class LearnerSettings:
             "no_preference": _in_range("no_preference", no_preference, 0.0, NO_PREFERENCE_MAX),
             "predictive_z": _in_range("predictive_z", predictive_z, 0.0, PREDICTIVE_Z_MAX),
             "order_bias": _in_range("order_bias", order_bias, 0.0, ORDER_BIAS_MAX),
+            "answers": _answers(answers, checked_mode),
         }
         for name in ("exclude_asked", "shuffle_order"):
             if not isinstance(values[name], bool):
@@ -217,6 +222,8 @@ class LearnerSettings:
         for name in ("no_preference", "predictive_z", "order_bias"):
             if getattr(self, name):
                 document[name] = getattr(self, name)
+        if self.answers != "binary":
+            document["answers"] = self.answers
         return document
 
 
@@ -248,6 +255,7 @@ def parse_learning(section: Section) -> LearnerSettings:
         "no_preference": section.raw("no_preference", 0.0),
         "predictive_z": section.raw("predictive_z", 0.0),
         "order_bias": section.raw("order_bias", 0.0),
+        "answers": section.raw("answers", "binary"),
     }
     try:
         values["stop"] = _parse_stop(section)
@@ -286,6 +294,14 @@ def _mode(value: object) -> LearningMode:
         return LearningMode(str(value)) if isinstance(value, str) else LearningMode("")
     except ValueError:
         raise InvalidSetting("mode", "one of " + ", ".join(LEARNING_MODES), value) from None
+
+
+def _answers(value: object, mode: LearningMode) -> str:
+    if value not in ANSWER_KINDS:
+        raise InvalidSetting("answers", "binary or graded", value)
+    if value == "graded" and mode is LearningMode.APREL:
+        raise InvalidSetting("answers", "binary in aprel mode", value)
+    return str(value)
 
 
 def _acquisition(value: object) -> str:

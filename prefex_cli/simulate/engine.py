@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..batch import generate_batch
+from ..learning.graded import draw_grade
 from ..learning.learner import Learner
 from ..learning.sampling import uniform_sphere
 from ..participants import draw_ideal_preference
@@ -79,6 +80,7 @@ def run_participant(
     best, worst = float(rewards.max()), float(rewards.min())
     learner = Learner(features, config.learner_settings(participant_seed(config.seed, index, 2)))
     answering = config.answer_model()
+    graded = learner.settings.answers == "graded"
     columns: dict[str, list[float]] = {name: [] for name in _COLUMNS}
     asked: set[tuple[int, int]] = set()
     stopped_at = 0
@@ -88,7 +90,11 @@ def run_participant(
                 values.append(values[-1])
             continue
         i, j = learner.next_query()
-        learner.record(i, j, answering.answer(rewards[i], rewards[j], truth.uniforms[k]))
+        if graded:  # the ordinal model of graded.py, with the person's beta and bias
+            z = answering.beta * (rewards[i] - rewards[j] - answering.position_bias)
+            learner.record(i, j, None, grade=draw_grade(float(z), float(truth.uniforms[k])))
+        else:
+            learner.record(i, j, answering.answer(rewards[i], rewards[j], truth.uniforms[k]))
         chosen = learner.preferred_id()
         pair = (min(i, j), max(i, j))
         columns["repeated"].append(pair in asked)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from prefex_cli.errors import ProtocolError
+from prefex_cli.errors import ProtocolError, UsageError
 from prefex_cli.learning.fit import NO_PREFERENCE_BAYES_FACTOR, NO_PREFERENCE_MESSAGE, fit_check
 from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.models import LearningModel
@@ -214,3 +214,52 @@ def test_protocol_show_states_the_stopping_rule_s_maximum_and_its_measured_lengt
     assert "#" not in CliRunner().invoke(app, ["protocol", "show", str(plain)]).stdout
     custom = StopRule(p_best=0.6, min_comparisons=4)
     assert custom.length_lines(12) == ["learning.stop: a session walks at most 12 comparisons"]
+
+
+def test_the_graded_likelihood_sums_to_one_and_matches_its_formula() -> None:
+    from prefex_cli.learning.graded import (
+        GRADE_THRESHOLDS,
+        GRADES,
+        draw_grade,
+        grade_probabilities,
+        graded_log_likelihood,
+    )
+
+    c1, c2 = GRADE_THRESHOLDS
+    for z in (-3.0, -0.4, 0.0, 0.7, 2.5):
+        probabilities = grade_probabilities(z)
+        assert sum(probabilities.values()) == pytest.approx(1.0)
+        assert probabilities[1] == pytest.approx(_sigmoid(z - c1) - _sigmoid(z - c2))
+        assert probabilities[0] == pytest.approx(_sigmoid(z + c1) - _sigmoid(z - c1))
+        for grade in GRADES:  # signed towards the grade's side, by its magnitude
+            signed = z if grade >= 0 else -z
+            value = graded_log_likelihood(np.array([signed]), abs(grade))[0]
+            assert value == pytest.approx(math.log(probabilities[grade]), abs=1e-9)
+    # the draw follows the cumulative order +2, +1, 0, -1, -2
+    first = grade_probabilities(1.0)[2]
+    assert draw_grade(1.0, first - 1e-9) == 2 and draw_grade(1.0, first + 1e-9) == 1
+    assert draw_grade(1.0, 1 - 1e-12) == -2
+
+
+def test_a_graded_session_learns_from_the_grades() -> None:
+    features = np.random.default_rng(9).random((12, 6))
+    settings = LearnerSettings(
+        prior_samples=2000, scoring_samples=200, seed=9, answers="graded", model="linear",
+        no_preference=0.5,
+    )  # fmt: skip
+    learner = Learner(features, settings)
+    for grade in (2, -1, 0, 1, -2):
+        i, j = learner.next_query()
+        learner.record(i, j, None, grade=grade)
+    assert [a.value for _, _, a in learner.history] == ["A", "B", "equal", "A", "B"]
+    assert learner.no_preference() is not None
+    with pytest.raises(UsageError, match="a grade must be one of 2, 1, 0, -1, -2, got 3"):
+        learner.record(0, 1, None, grade=3)
+    binary = _learner(0.0)
+    with pytest.raises(UsageError, match=r"a graded answer needs learning\.answers: graded"):
+        binary.record(0, 1, None, grade=1)
+    spec = protocol_from_text("learning:\n  answers: graded\n")
+    assert spec.learning.answers == "graded" and spec.learning.to_document()["answers"] == "graded"
+    with pytest.raises(ProtocolError) as caught:
+        protocol_from_text("learning:\n  answers: stars\n")
+    assert "learning.answers: expected binary or graded, got 'stars'" in str(caught.value)

@@ -56,10 +56,9 @@ MISTAKES = [
     ("participants: 5\ntarget: {top1: 0.5}\n", "protocol: missing required key"),
     (
         HEADER + "axes:\n  learning.acquistion: [auto]\n",
-        "axes.learning.acquistion: unknown key (known keys here: acquisition, beta, "
+        "axes.learning.acquistion: unknown key (known keys here: acquisition, answers, beta, "
         "beta_prior, equal_delta, exclude_asked, fit_threshold, linear_prior, mode, model, "
-        "no_preference, order_bias, predictive_z, "
-        "prior_samples, stop)",
+        "no_preference, order_bias, predictive_z, prior_samples, stop)",
     ),
     (
         HEADER + "axes:\n  learning.acquisition: [auto, bogus]\n",

@@ -8,7 +8,8 @@ profile) and hit y_i (1 when that profile is the true best):
   The slope's 95 % interval is b +- 1.96 se(b), se from the inverse Fisher information.
 - Hosmer-Lemeshow: the claims sorted into G = 10 groups of equal size, H = sum_g (O_g -
   E_g)^2 / (E_g (1 - E_g / n_g)) with O_g the hits and E_g the sum of the claims of group g;
-  under calibration H is about chi-square with G - 2 degrees of freedom: its p-value.
+  under calibration H is about chi-square with G degrees of freedom (G, not the G - 2 of a
+  model fitted to the same data: the claims are given, not fitted): its p-value.
 - Reliability: the claims binned by 0.1, each bin's observed hit rate with a 95 % bootstrap
   interval (participants resampled, 2,000 draws, seed 0).
 """
@@ -77,7 +78,7 @@ def hosmer_lemeshow(
         denominator = expected * (1 - expected / n)
         if denominator > 1e-12:
             statistic += (observed - expected) ** 2 / denominator
-    df = groups - 2
+    df = groups  # the claims are not fitted to these hits: G degrees of freedom
     return {"statistic": float(statistic), "df": df, "p": chi2_sf(statistic, df)}
 
 

@@ -14,7 +14,9 @@ seeds) of each seed's figure:
    (beta inferred), and half of each (assembled from those two runs, bench/studies.py).
 3. Calibration: per P(best) bin, the mean P(best) the learner claims for its preferred profile
    against the share of those participants for whom it is the true best, with that share's
-   binomial standard error; bins of at least 30 participants must agree within 0.07.
+   binomial standard error; bins of at least 30 participants must agree within 0.07. Then
+   the tests that can fail (bench/calibration.py): the logistic recalibration slope with its
+   95 % interval, the Hosmer-Lemeshow p, and the reliability diagram with bootstrap intervals.
 4. The fit check of the linear model: the share of participants whose answers it flags after
    12 comparisons, among linear people (false alarms), among ideal-point people a linear
    model cannot fit (the best linear fit of their true rewards over the batch explains less
@@ -48,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from bench.calibration import calibration_report, print_reliability
 from bench.studies import (
     CONDITIONS,
     MIN_BIN,
@@ -234,7 +237,24 @@ def _calibration_tables(runs: Runs) -> dict[str, Any]:
                 f"{row['observed']:.3f} ({se:.3f}) | {row['gap']:+.3f} |"
             )
         print()
-        results[key] = {"worst_gap": gap, "calibrated_worst_gap_95": floor, "bins": rows}
+        traces = pooled(runs.default[key])
+        claimed = np.array([t.p_best_preferred[COMPARISONS - 1] for t in traces])
+        hits = np.array([t.top1[COMPARISONS - 1] for t in traces], dtype=float)
+        tests = calibration_report(claimed, hits)
+        slope, hl = tests["recalibration"], tests["hosmer_lemeshow"]
+        print(
+            f"\nrecalibration slope {slope['slope']:.2f} (95 % {slope['slope_low']:.2f} to "
+            f"{slope['slope_high']:.2f}; 1 if calibrated), Hosmer-Lemeshow p {hl['p']:.3f}; "
+            "reliability with 95 % bootstrap intervals:\n"
+        )
+        print_reliability(tests["bins"])
+        print()
+        results[key] = {
+            "worst_gap": gap,
+            "calibrated_worst_gap_95": floor,
+            "bins": rows,
+            "tests": tests,
+        }
     return results
 
 

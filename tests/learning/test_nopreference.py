@@ -263,3 +263,20 @@ def test_a_graded_session_learns_from_the_grades() -> None:
     with pytest.raises(ProtocolError) as caught:
         protocol_from_text("learning:\n  answers: stars\n")
     assert "learning.answers: expected binary or graded, got 'stars'" in str(caught.value)
+
+
+def test_a_simulated_participant_answers_graded_and_the_run_is_deterministic() -> None:
+    from dataclasses import replace as _replace
+
+    from prefex_cli.protocol import ProtocolSpec
+    from prefex_cli.simulate import SimulationConfig, run_participant
+
+    spec = ProtocolSpec()
+    graded = _replace(spec, learning=_replace(spec.learning, answers="graded", prior_samples=2000))
+    config = SimulationConfig(protocol=graded, participants=1, comparisons=3, model_beta=5.0)
+    first, again = run_participant(config, 0), run_participant(config, 0)
+    np.testing.assert_array_equal(first.top1, again.top1)
+    np.testing.assert_array_equal(first.p_best_preferred, again.p_best_preferred)
+    binary = _replace(graded, learning=_replace(graded.learning, answers="binary"))
+    plain = run_participant(_replace(config, protocol=binary), 0)
+    assert not np.array_equal(first.p_best_preferred, plain.p_best_preferred)

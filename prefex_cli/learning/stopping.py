@@ -177,13 +177,15 @@ def _check_whole(name: str, value: object, low: int, high: int) -> None:
 NO_STOP = StopRule()
 #: ``stop: auto`` (measured: README, "How the learner works").
 AUTO_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=16)  # bench/tuning.py
-#: A rule whose 90th percentile is its stated maximum of 14, as good as fixed 12 on the tuning
-#: seeds (docs/learner.md, "A plannable day"): set it as a learning.stop mapping.
+#: A rule whose 90th percentile is its stated maximum of 14 (docs/learner.md, "A plannable
+#: day": as good as fixed 12 on the tuning seeds, within a standard error of it on the report
+#: seeds): set it as a learning.stop mapping.
 PLANNABLE_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=14)
 #: Measured comparisons walked (median, 90th percentile, maximum, where measured).
+_MEASURED_ON = "120 simulated linear people of beta 5, beta inferred, bench.no_preference"
 MEASURED_LENGTHS: dict[StopRule, tuple[float, float, float, str]] = {
-    AUTO_STOP: (11, 16, 16, "linear people of beta 5, beta inferred; bench.no_preference"),
-    PLANNABLE_STOP: (11, 14, 14, "linear people of beta 5, beta inferred; bench.no_preference"),
+    AUTO_STOP: (10.5, 16, 16, _MEASURED_ON),
+    PLANNABLE_STOP: (10.5, 14, 14, _MEASURED_ON),
 }
 STOP_KEYS = ("p_best", "expected_regret", "min_comparisons", "max_comparisons")
 

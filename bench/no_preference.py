@@ -146,8 +146,8 @@ def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
             "flag_family": float(family),
             "flag_no_preference": float(nopref),
             "flag_no_preference_or_family": float(nopref or family),
-            # the fit check as the learner ran it at the reference prior (with the order-bias
-            # flag when the learner infers b)
+            # the recorded misfit column; bench.studies.run_traces recomputes it from the
+            # family Bayes factor (reflagged), so it is the family flag, not the order flag
             "flag_runtime": float(trace.misfit[k]),
         }
         for z in Z_THRESHOLDS:

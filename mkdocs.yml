@@ -45,6 +45,7 @@ nav:
       - Protocol keys: reference/protocol-keys.md
   - The learner:
       - How the learner works: learner.md
+      - No preference, order bias, graded answers: learner-checks.md
       - Evaluation: evaluation.md
   - Development:
       - Developing prefex: development.md

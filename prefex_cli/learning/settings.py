@@ -9,10 +9,10 @@ it the section.
 Every value has a documented range, checked here once (the README's protocol-key table
 repeats it): beta in (0, 100] or infer; beta_prior 0.01 <= min <= max <= 100; equal_delta in
 [0, 2]; prior_samples in [100, 1,000,000]; linear_prior in [0.01, 0.99]; fit_threshold in
-[1, 1000]; the stop rule's
-values (stopping.py); seed >= 0; scoring_samples in [10, 100,000]; resample_threshold in
-(0, 1]; move_sweeps in [1, 100]. A beta above 100 on features scaled to [0, 1] is a participant
-who never errs, and more particles than a million only cost memory.
+[1, 1000]; no_preference in [0, 0.99]; predictive_z in [0, 10]; order_bias in [0, 2];
+the stop rule's values (stopping.py); seed >= 0; scoring_samples in [10, 100,000];
+resample_threshold in (0, 1]; move_sweeps in [1, 100]. A beta above 100 on features scaled to
+[0, 1] is a participant who never errs, and more particles than a million only cost memory.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from ..yaml_section import Section
 from .acquisition import ACQUISITION_NAMES, LINEAR_ONLY_ACQUISITIONS
 from .fit import MISFIT_BAYES_FACTOR
 from .models import LEARNING_MODELS, LearningModel, resolve_model
+from .nopreference import NO_PREFERENCE_MAX, PREDICTIVE_Z_MAX
 from .pairs import PairLimits
 from .schedule import (
     APREL_SCHEDULE,
@@ -46,6 +47,8 @@ LINEAR_PRIOR_RANGE = (0.01, 0.99)
 FIT_THRESHOLD_RANGE = (1.0, 1000.0)
 SCORING_SAMPLES_RANGE = (10, 100_000)
 MOVE_SWEEPS_RANGE = (1, 100)
+ORDER_BIAS_MAX = 2.0
+ANSWER_KINDS = ("binary", "graded")
 
 
 class LearningMode(enum.StrEnum):
@@ -90,7 +93,13 @@ class LearnerSettings:
     family. scoring_samples: S, the equally weighted samples queries are scored on.
     resample_threshold: resample-move when ESS < threshold * M. move_sweeps: MH sweeps per
     rejuvenation. shuffle_order: which profile of a chosen pair is walked first is drawn at
-    random (seeded), so order effects in the person average out. Ranges: module doc.
+    random (seeded), so order effects in the person average out. no_preference: the prior
+    probability of "these answers carry no preference" (nopreference.py; 0: not considered,
+    the learner of before). predictive_z: the answers are flagged when the predictive check's
+    z is at or below -predictive_z (nopreference.py; 0: no check). order_bias: the prior
+    standard deviation of the order bias b the linear belief infers (belief.py; 0: not
+    modelled). answers: ``binary`` (A / B / about equal) or ``graded`` (five grades, graded.py).
+    Ranges: module doc.
     """
 
     mode: LearningMode
@@ -110,6 +119,10 @@ class LearnerSettings:
     stop: StopRule
     fit_threshold: float = MISFIT_BAYES_FACTOR
     pair_limits: PairLimits = field(default_factory=PairLimits)
+    no_preference: float = 0.0
+    predictive_z: float = 0.0
+    order_bias: float = 0.0
+    answers: str = "binary"
 
     def __init__(
         self,
@@ -130,6 +143,10 @@ class LearnerSettings:
         linear_prior: float = 0.5,
         stop: StopRule | None = None,
         fit_threshold: float = MISFIT_BAYES_FACTOR,
+        no_preference: float = 0.0,
+        predictive_z: float = 0.0,
+        order_bias: float = 0.0,
+        answers: str = "binary",
     ) -> None:
         checked_mode = _mode(mode)
         defaults = MODE_DEFAULTS[checked_mode]
@@ -153,6 +170,10 @@ class LearnerSettings:
             "stop": NO_STOP if stop is None else stop,
             "fit_threshold": _in_range("fit_threshold", fit_threshold, *FIT_THRESHOLD_RANGE),
             "pair_limits": PairLimits() if pair_limits is None else pair_limits,
+            "no_preference": _in_range("no_preference", no_preference, 0.0, NO_PREFERENCE_MAX),
+            "predictive_z": _in_range("predictive_z", predictive_z, 0.0, PREDICTIVE_Z_MAX),
+            "order_bias": _in_range("order_bias", order_bias, 0.0, ORDER_BIAS_MAX),
+            "answers": _answers(answers, checked_mode),
         }
         for name in ("exclude_asked", "shuffle_order"):
             if not isinstance(values[name], bool):
@@ -184,7 +205,7 @@ class LearnerSettings:
 
     def to_document(self) -> dict[str, Any]:
         """The settings a protocol file can hold, in the shape of its ``learning:`` section."""
-        return {
+        document: dict[str, Any] = {
             "mode": self.mode.value,
             "model": self.model.value,
             "acquisition": self.acquisition,
@@ -197,6 +218,13 @@ class LearnerSettings:
             "stop": self.stop.to_document(),
             "fit_threshold": self.fit_threshold,
         }
+        # the checks of nopreference.py, listed when on (a protocol without them reads as before)
+        for name in ("no_preference", "predictive_z", "order_bias"):
+            if getattr(self, name):
+                document[name] = getattr(self, name)
+        if self.answers != "binary":
+            document["answers"] = self.answers
+        return document
 
 
 def parse_learning(section: Section) -> LearnerSettings:
@@ -224,6 +252,10 @@ def parse_learning(section: Section) -> LearnerSettings:
         "model": section.raw("model", LearningModel.AUTO.value),
         "linear_prior": section.raw("linear_prior", 0.5),
         "fit_threshold": section.raw("fit_threshold", MISFIT_BAYES_FACTOR),
+        "no_preference": section.raw("no_preference", 0.0),
+        "predictive_z": section.raw("predictive_z", 0.0),
+        "order_bias": section.raw("order_bias", 0.0),
+        "answers": section.raw("answers", "binary"),
     }
     try:
         values["stop"] = _parse_stop(section)
@@ -262,6 +294,14 @@ def _mode(value: object) -> LearningMode:
         return LearningMode(str(value)) if isinstance(value, str) else LearningMode("")
     except ValueError:
         raise InvalidSetting("mode", "one of " + ", ".join(LEARNING_MODES), value) from None
+
+
+def _answers(value: object, mode: LearningMode) -> str:
+    if value not in ANSWER_KINDS:
+        raise InvalidSetting("answers", "binary or graded", value)
+    if value == "graded" and mode is LearningMode.APREL:
+        raise InvalidSetting("answers", "binary in aprel mode", value)
+    return str(value)
 
 
 def _acquisition(value: object) -> str:

@@ -148,7 +148,7 @@ def keygen(
         console.print(f"Wrote a new key to {path} (mode 0600)", markup=False)
 
 
-@exo_app.command("list")
+@exo_app.command("list", short_help="Show the installed device plug-ins and hardware backends.")
 def list_plugins() -> None:
     """Show the installed device plug-ins: exoskeletons (--exo NAME[:ARG]) and hardware
     backends (prefex exo serve --hardware NAME[:CONFIG]), with what registers each."""
@@ -166,9 +166,7 @@ def list_plugins() -> None:
                 console.print(f"  {info.name:<16} {info.target}  ({source})", markup=False)
 
 
-@exo_app.command(
-    "check", short_help="Check that a device keeps the safety and timing contract, item by item."
-)
+@exo_app.command("check", short_help="Check that a device keeps the safety and timing contract.")
 def check(
     target: str = typer.Argument(
         ...,

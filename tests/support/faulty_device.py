@@ -100,6 +100,13 @@ class _FaultyReference(ReferenceDevice):
             samples["phase_pct"] = (samples["phase_pct"] + 30.0) % 100.0
         return samples
 
+    def fault(self, reason: StateReason, detail: str, at_s: float | None = None) -> bool:
+        # a dropped link never stops it, whichever path sees the drop first: the old session's
+        # reader (the server's _end) or the next host taking the device over (_take_host)
+        if self.planted == "armed_after_drop" and reason is StateReason.LINK_CLOSED:
+            return False
+        return super().fault(reason, detail, at_s)
+
     def _set_profile(self, frame: Frame, message: SetProfile) -> list[Message]:
         replies = super()._set_profile(frame, message)
         refused = getattr(replies[0], "code", None) is ErrorCode.INVALID_PROFILE

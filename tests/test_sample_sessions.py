@@ -16,6 +16,7 @@ import pytest
 from prefex_cli.log.channels import (
     CHANNELS,
     COPY_OF,
+    COPY_TOPIC,
     EVENTS_TOPIC,
     LEARNING_TOPIC,
     METADATA_RECORD,
@@ -50,7 +51,11 @@ def test_every_sample_validates_against_this_prefexs_schemas(path: Path) -> None
         if carried != spec.schema or scan.schemas[channel.schema_id].name != spec.schema_name:
             problems.append(f"{channel.topic}: the file carries an older schema")
         messages = scan.messages.get(channel.topic, [])
-        assert messages or channel.topic == LEARNING_TOPIC, (path.name, channel.topic)
+        # a validation file learns nothing: its learning channel and that channel's copy are empty
+        assert messages or channel.topic in (LEARNING_TOPIC, COPY_TOPIC[LEARNING_TOPIC]), (
+            path.name,
+            channel.topic,
+        )
         problems += [
             f"{channel.topic} message {number}: {error}"
             for number, (_, payload) in enumerate(messages)

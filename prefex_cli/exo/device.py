@@ -24,6 +24,9 @@ import enum
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
+import numpy as np
+
+from ..errors import DeviceError
 from ..profiles import LobeShape, TorqueProfile
 from ..records.telemetry import MocapBlock, TelemetryBlock
 
@@ -139,3 +142,31 @@ class WithMotionCapture(Protocol):
 
     @property
     def mocap(self) -> Acquisition: ...
+
+
+def check_profile(profile: TorqueProfile, torque_limit_nm: float) -> None:
+    """Raise DeviceError (one line naming the feature) unless a device may run ``profile``:
+    six finite features, peak torques in [0, limit] Nm, peak times in [0, 100] %GC, rise times
+    in (0, 100] %GC. Part of the safety contract: every device refuses such a profile, whatever
+    the host sent (the reference device, the device kit and the examples call this)."""
+    features = np.asarray(profile.features, dtype=float)
+    name = f"profile {profile.id}" if profile.id >= 0 else "profile"
+    if features.shape != (6,) or not np.all(np.isfinite(features)):
+        raise DeviceError(f"{name} refused: its six features must be finite numbers")
+    limit = torque_limit_nm
+    for index, label in ((0, "extension"), (3, "flexion")):
+        if not 0.0 <= features[index] <= limit:
+            raise DeviceError(
+                f"{name} refused: {label} peak torque {features[index]:g} Nm "
+                f"is outside [0, {limit:g}] Nm (the device's torque limit)"
+            )
+    for index, label in ((1, "extension"), (4, "flexion")):
+        if not 0.0 <= features[index] <= 100.0:
+            raise DeviceError(
+                f"{name} refused: {label} peak time {features[index]:g} %GC is outside [0, 100] %GC"
+            )
+    for index, label in ((2, "extension"), (5, "flexion")):
+        if not 0.0 < features[index] <= 100.0:
+            raise DeviceError(
+                f"{name} refused: {label} rise time {features[index]:g} %GC is outside (0, 100] %GC"
+            )

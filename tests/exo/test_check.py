@@ -25,6 +25,7 @@ from prefex_cli.exo.check.report import CheckReport, Item, Verdict
 from prefex_cli.exo.check.run import CheckSettings, run_check
 from prefex_cli.exo.check.target import in_process
 from prefex_cli.exo.link.auth import write_key_file
+from prefex_cli.exo.plugins import EXOSKELETON_GROUP, installed
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
 from tests.support.faulty_device import CAUGHT_BY, FAULTS, FaultyDevice
@@ -122,9 +123,10 @@ def test_report_lines_json_and_verdict() -> None:
 def test_an_unknown_target_is_one_line() -> None:
     run = prefex("exo", "check", "serial:/dev/ttyUSB0")
     assert run.returncode != 0
+    names = ", ".join(info.name for info in installed(EXOSKELETON_GROUP))  # a lab's too
     assert run.stderr.strip() == (
         "Error: TARGET serial: no plug-in named 'serial' is installed in prefex.exoskeletons "
-        "(installed: hardware, sim, tcp; `prefex exo list` shows them)"
+        f"(installed: {names}; `prefex exo list` shows them)"
     )
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from prefex_cli.errors import DeviceError
-from prefex_cli.exo.device import DeviceInfo, LinkState
+from prefex_cli.exo.device import DeviceInfo, LinkState, check_profile
 from prefex_cli.exo.plugins import ExoContext
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.records.telemetry import TelemetryBlock
@@ -23,6 +23,7 @@ class ExampleExo:
         self.info = DeviceInfo(self.sdk.name, 1, limit, RATE_HZ, (RATE_HZ,))
 
     def set_profile(self, profile: TorqueProfile) -> None:
+        check_profile(profile, self.info.torque_limit_nm)  # the contract's profile check
         table = profile.torque_nm(PHASES, self.spec.shape)  # both legs alike
         try:
             self.sdk.set_profile(table, table, self.spec.safety.ramp_s, profile.id)

@@ -3,7 +3,8 @@
 What a typical vendor SDK offers: ``set_profile(table_r, table_l, fade_s, tag)`` (torque in Nm
 at 0, 1, ..., 100 %GC per leg, crossfaded over ``fade_s``), ``set_gain(gain, ramp_s)``,
 ``read_sensors()`` (every 500 Hz sample since the last call) and ``stop()``. The firmware
-estimates the gait phase from its hip encoders and clamps torque to its limit. Here the
+estimates the gait phase from its hip encoders, clamps torque to its limit and limits its rate
+(``SLEW_NM_PER_S``, as a motor driver's current slew limit does). Here the
 "firmware" is simulated: prefex's walker wears it and prefex's phase estimator runs in it, on
 the clock ``now`` gives (so it also runs on prefex's virtual clock).
 """
@@ -21,6 +22,7 @@ from prefex_cli.exo.sim.walker import Walker, WalkerParams
 
 RATE_HZ = 500.0
 LIMIT_NM = 12.0
+SLEW_NM_PER_S = 200.0
 PHASES = np.linspace(0.0, 100.0, 101)
 Array = NDArray[np.float64]
 
@@ -50,6 +52,7 @@ class ExoDevice:
         self._tag = -1
         self._gain = (0.0, 0.0, 0.0, 0.0)  # start_s, from, to, duration_s
         self._last_hip: Array | None = None
+        self._last_torque: Array = np.zeros(2)
 
     def _tables(self, t: Array) -> tuple[Array, Array]:
         c = _smooth(t, *self._fade)
@@ -94,6 +97,7 @@ class ExoDevice:
         )
         gain = self._gain_at(t)
         torque = np.clip(np.where(known, gain[:, None] * torque, 0.0), -LIMIT_NM, LIMIT_NM)
+        torque = self._slew_limited(torque)
         return {
             "t": t,
             "hip_deg": hip,
@@ -104,6 +108,16 @@ class ExoDevice:
             "gain": gain,
             "tag": np.full(len(t), self._tag, dtype=np.int32),
         }
+
+    def _slew_limited(self, torque: Array) -> Array:
+        """The torque the motors give: at most SLEW_NM_PER_S / RATE_HZ of change per sample."""
+        step, last = SLEW_NM_PER_S / RATE_HZ, self._last_torque
+        out = np.empty_like(torque)
+        for i, wanted in enumerate(torque):
+            last = last + np.clip(wanted - last, -step, step)
+            out[i] = last
+        self._last_torque = last
+        return out
 
     def stop(self) -> None:
         self.set_gain(0.0, 0.08)

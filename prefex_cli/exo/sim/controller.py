@@ -44,6 +44,7 @@ from ...errors import DeviceError
 from ...profiles import LobeShape, Smoothing, TorqueProfile, smoothstep
 from ...protocol import SafetySpec
 from ...records.telemetry import NO_PROFILE
+from ..device import check_profile
 
 FAULT_RAMP_S = 0.08
 _LEGS = 2
@@ -129,30 +130,8 @@ class Controller:
     # --- events ----------------------------------------------------------------------------
 
     def validate_profile(self, profile: TorqueProfile) -> None:
-        """Raise DeviceError unless the device may run ``profile`` (see module doc)."""
-        features = np.asarray(profile.features, dtype=float)
-        name = f"profile {profile.id}" if profile.id >= 0 else "profile"
-        if features.shape != (6,) or not np.all(np.isfinite(features)):
-            raise DeviceError(f"{name} refused: its six features must be finite numbers")
-        limit = self._limit.limit_nm
-        for index, label in ((0, "extension"), (3, "flexion")):
-            if not 0.0 <= features[index] <= limit:
-                raise DeviceError(
-                    f"{name} refused: {label} peak torque {features[index]:g} Nm "
-                    f"is outside [0, {limit:g}] Nm (the device's torque limit)"
-                )
-        for index, label in ((1, "extension"), (4, "flexion")):
-            if not 0.0 <= features[index] <= 100.0:
-                raise DeviceError(
-                    f"{name} refused: {label} peak time {features[index]:g} %GC "
-                    "is outside [0, 100] %GC"
-                )
-        for index, label in ((2, "extension"), (5, "flexion")):
-            if not 0.0 < features[index] <= 100.0:
-                raise DeviceError(
-                    f"{name} refused: {label} rise time {features[index]:g} %GC "
-                    "is outside (0, 100] %GC"
-                )
+        """Raise DeviceError unless the device may run ``profile`` (exo/device.py)."""
+        check_profile(profile, self._limit.limit_nm)
 
     def set_profile(self, profile: TorqueProfile | None, at_s: float) -> None:
         """Fade to ``profile`` (None: no torque) over ramp_s from ``at_s``; at once if gain is 0."""

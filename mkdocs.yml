@@ -38,6 +38,7 @@ nav:
       - LSL streams: lsl-streams.md
   - Reference:
       - CLI: reference/cli.md
+      - Session options: reference/session-options.md
       - Protocol keys: reference/protocol-keys.md
   - The learner:
       - How the learner works: learner.md

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
-from dataclasses import replace
+import inspect
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
+from typing import Any, TypeVar
 
 import typer
 from rich.table import Table
@@ -15,31 +16,55 @@ from ..log.chain import read_chain
 from ..records.features import FEATURE_NAMES, FEATURE_UNITS
 from ..session.frontend import NoInput, OperatorInput, SessionObserver
 from ..session.jobs import ValidationOutcome, run_session, run_validation
-from ..session.resume import MAY_CHANGE, ResumePlan, inherited_settings, prepare_resume
+from ..session.options import MAY_CHANGE, SessionOption, SessionOptions, command_options
+from ..session.resume import ResumePlan, inherited_settings, prepare_resume
 from ..session.runner import SessionOutcome
-from ..session.settings import ParticipantKind, SessionOptions, SessionSettings
-from .common import as_command, console, parse_floats, protocol_option
+from ..session.settings import SessionSettings
+from .common import as_command, console, protocol_option
 from .keys import TerminalKeys
 from .live import FastProgress, LiveDisplay, preferred_because
 
-EXO_HELP = (
-    "sim (the built-in simulator) or tcp://HOST:PORT (a device running the prefex wire "
-    "protocol). [default: sim]"
-)
-LSL_HELP = (
-    "Publish every event and the telemetry on Lab Streaming Layer (prefex-markers, "
-    "prefex-telemetry) for LabRecorder; real time only."
-)
-LSL_WAIT_HELP = "Seconds to wait for a recorder to connect before the session starts (0: none)."
-PARTICIPANT_HELP = (
-    "interactive (the experimenter types the answers) or a simulated one: sim:linear, "
-    "sim:power, sim:ideal. [default: interactive]"
-)
 KEYS_HELP = (
     "Keys during a session: A / B the participant preferred the first / second profile, = about "
     "equal, R repeat this comparison, P pause (assistance off, clock stopped), Q stop safely "
     "(the file is closed; --resume continues), S skip the familiarization walk."
 )
+
+F = TypeVar("F", bound=Callable[..., None])
+
+
+def with_options(command: str, after: Mapping[str, str] | None = None) -> Callable[[F], F]:
+    """The command takes every option session/options.py declares for it (typer reads the
+    function's ``__signature__``): the function's own parameters first, each one named in
+    ``after`` behind the declared option it names; the declared ones arrive in ``**given``."""
+    placed = dict(after or {})
+
+    def decorate(func: F) -> F:
+        own = [
+            p.replace(kind=inspect.Parameter.KEYWORD_ONLY)
+            for p in inspect.signature(func, eval_str=True).parameters.values()
+            if p.kind is not inspect.Parameter.VAR_KEYWORD
+        ]
+        params = [p for p in own if p.name not in placed]
+        for option in command_options(command):
+            params.append(_parameter(option, command))
+            params += [p for p in own if placed.get(p.name) == option.name]
+        func.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
+        return func
+
+    return decorate
+
+
+def _parameter(option: SessionOption, command: str) -> inspect.Parameter:
+    default = option.cli_default()
+    return inspect.Parameter(
+        option.name,
+        inspect.Parameter.KEYWORD_ONLY,
+        default=typer.Option(
+            default, *option.flags, help=option.command_help(command), metavar=option.metavar
+        ),
+        annotation=option.type if default is not None else option.type | None,
+    )
 
 
 def register(app: typer.Typer) -> None:
@@ -47,50 +72,9 @@ def register(app: typer.Typer) -> None:
     app.command("validate", epilog=KEYS_HELP)(validate)
 
 
+@with_options("session", after={"resume": "familiarize"})
 def session(
     out: Path = typer.Option(..., "--out", "-o", help="The session file to write (.mcap)."),
-    protocol: Path | None = typer.Option(
-        None, "--protocol", "-p", help="Protocol file. [default: the paper's]"
-    ),
-    subject: str | None = typer.Option(
-        None, "--subject", help="Subject id, stored in the file. [default: S1]"
-    ),
-    exo: str | None = typer.Option(None, "--exo", help=EXO_HELP),
-    key_file: Path | None = typer.Option(
-        None, "--key-file", help="Pre-shared key of the device (prefex exo keygen)."
-    ),
-    participant: str | None = typer.Option(None, "--participant", help=PARTICIPANT_HELP),
-    sim_seed: int | None = typer.Option(
-        None,
-        "--sim-seed",
-        help="Seed of the simulated participant and walker. [default: 0 for the participant; "
-        "the walker's derived from --subject]",
-    ),
-    sim_beta: float | None = typer.Option(
-        None, "--sim-beta", help="Rationality of the simulated participant. [default: 5]"
-    ),
-    sim_weights: str | None = typer.Option(
-        None,
-        "--sim-weights",
-        help="Hidden weights w1,...,w6 over the features scaled to [0, 1] "
-        "[default: random from --sim-seed].",
-    ),
-    seed: int | None = typer.Option(
-        None,
-        "--seed",
-        help="Seed of the batch and the learner [default: random, recorded in the file].",
-    ),
-    fast: bool | None = typer.Option(
-        None,
-        "--fast/--real-time",
-        help="Run on the virtual clock, as fast as the machine goes (simulator and simulated "
-        "participant only). [default: real time]",
-    ),
-    familiarize: bool | None = typer.Option(
-        None,
-        "--familiarize/--no-familiarize",
-        help="Start with the familiarization walk (S skips it). [default: no]",
-    ),
     resume: Path | None = typer.Option(
         None,
         "--resume",
@@ -99,88 +83,36 @@ def session(
         "segment, with everything the session recorded (subject, protocol, device, "
         "participant, clock). Options that may change: " + ", ".join(MAY_CHANGE) + ".",
     ),
-    overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out if it exists."),
-    lsl: bool = typer.Option(False, "--lsl", help=LSL_HELP),
-    lsl_wait: float = typer.Option(60.0, "--lsl-wait", help=LSL_WAIT_HELP),
+    **given: Any,
 ) -> None:
     """Run the learning session: K timed comparisons, then the preferred profile."""
     with as_command():
-        options = _options(
-            protocol,
-            subject,
-            exo,
-            key_file,
-            participant,
-            sim_seed,
-            sim_beta,
-            sim_weights,
-            seed,
-            fast,
-            familiarize,
-        )
+        options = SessionOptions.parse(given)
         plan = None
         if resume is not None:
-            plan = prepare_resume(resume, out, options, overwrite)
+            plan = prepare_resume(resume, out, options)
             settings = plan.settings
             _print_resume(plan)
         else:
-            settings = options.new_session(protocol_option(None), out, overwrite)
-        settings = replace(settings, lsl=lsl, lsl_wait_s=lsl_wait)
+            settings = options.new_session(protocol_option(None), out)
         with frontend(settings) as (observer, keys):
             outcome = run_session(settings, observer, keys, resume=plan)
         _print_outcome(outcome, out)
 
 
+@with_options("validate", after={"allow_incomplete": "fast"})
 def validate(
     session_file: Path = typer.Argument(
         ..., metavar="SESSION", help="The learning session's file (.mcap): any of its segments."
     ),
     out: Path = typer.Option(..., "--out", "-o", help="The validation file to write (.mcap)."),
-    protocol: Path | None = typer.Option(
-        None, "--protocol", "-p", help="Protocol file. [default: the one the session recorded]"
-    ),
-    subject: str | None = typer.Option(
-        None, "--subject", help="Subject id. [default: the session's]"
-    ),
-    exo: str | None = typer.Option(
-        None, "--exo", help="sim or tcp://HOST:PORT. [default: the session's device]"
-    ),
-    key_file: Path | None = typer.Option(
-        None, "--key-file", help="Pre-shared key of the device. [default: the session's]"
-    ),
-    participant: str | None = typer.Option(
-        None,
-        "--participant",
-        help="interactive or sim:linear, sim:power, sim:ideal. [default: the session's]",
-    ),
-    sim_seed: int | None = typer.Option(
-        None, "--sim-seed", help="Seed of the simulated participant. [default: the session's]"
-    ),
-    sim_beta: float | None = typer.Option(
-        None,
-        "--sim-beta",
-        help="Rationality of the simulated participant. [default: the session's]",
-    ),
-    sim_weights: str | None = typer.Option(
-        None, "--sim-weights", help="Hidden weights w1,...,w6 (scaled features)."
-    ),
-    seed: int | None = typer.Option(
-        None, "--seed", help="Seed of the validation draws [default: random, recorded]."
-    ),
-    fast: bool | None = typer.Option(
-        None,
-        "--fast/--real-time",
-        help="Virtual clock (simulator and simulated participant only). [default: the session's]",
-    ),
     allow_incomplete: bool = typer.Option(
         False,
         "--allow-incomplete",
         help="Validate a session that was not finished (what it learned so far); the "
         "validation file records it.",
     ),
-    overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out if it exists."),
-    lsl: bool = typer.Option(False, "--lsl", help=LSL_HELP),
-    lsl_wait: float = typer.Option(60.0, "--lsl-wait", help=LSL_WAIT_HELP),
+    **given: Any,
 ) -> None:
     """Validate the finished session's preferred profile against perturbed versions of it.
 
@@ -189,67 +121,12 @@ def validate(
     unless options say otherwise.
     """
     with as_command():
-        options = _options(
-            protocol,
-            subject,
-            exo,
-            key_file,
-            participant,
-            sim_seed,
-            sim_beta,
-            sim_weights,
-            seed,
-            fast,
-            None,
-        )
+        options = SessionOptions.parse(given)
         chain = read_chain(session_file)
-        settings = inherited_settings(chain, options, out, overwrite, strict=False)
-        settings = replace(settings, lsl=lsl, lsl_wait_s=lsl_wait)
+        settings = inherited_settings(chain, options, out, False, strict=False)
         with frontend(settings) as (observer, keys):
             outcome = run_validation(settings, chain, observer, keys, allow_incomplete)
         _print_validation(outcome, out)
-
-
-def _options(
-    protocol: Path | None,
-    subject: str | None,
-    exo: str | None,
-    key_file: Path | None,
-    participant: str | None,
-    sim_seed: int | None,
-    sim_beta: float | None,
-    sim_weights: str | None,
-    seed: int | None,
-    fast: bool | None,
-    familiarize: bool | None,
-) -> SessionOptions:
-    kind = None
-    if participant is not None:
-        try:
-            kind = ParticipantKind(participant)
-        except ValueError:
-            valid = ", ".join(k.value for k in ParticipantKind)
-            raise UsageError(
-                f"--participant: expected one of {valid}, got {participant!r}"
-            ) from None
-    weights = (
-        parse_floats(sim_weights, len(FEATURE_NAMES), "--sim-weights")
-        if sim_weights is not None
-        else None
-    )
-    return SessionOptions(
-        protocol=None if protocol is None else protocol_option(protocol),
-        subject=subject,
-        exo=exo,
-        key_file=key_file,
-        participant=kind,
-        sim_seed=sim_seed,
-        sim_beta=sim_beta,
-        sim_weights=weights,
-        seed=seed,
-        fast=fast,
-        familiarize=familiarize,
-    )
 
 
 @contextlib.contextmanager

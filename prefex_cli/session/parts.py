@@ -37,6 +37,7 @@ from ..records.session import (
 )
 from .comparison import ParticipantFor
 from .frontend import OperatorInput, SessionObserver
+from .options import options_record
 from .settings import ParticipantSettings, SessionSettings
 
 
@@ -181,6 +182,7 @@ def session_metadata(
     """Everything the file says the session is, as configured (what a resume inherits)."""
     participant = settings.participant
     hidden = hidden_preference(participant, settings.protocol) if participant.simulated else {}
+    options = options_record(settings)  # the declared options recorded as "options.NAME"
     return SessionMetadata(
         kind=kind,
         subject=settings.subject,
@@ -212,6 +214,7 @@ def session_metadata(
         segment=segment,
         validation=validation,
         familiarize=settings.familiarize,
+        extra={"options": options} if options else {},
     )
 
 

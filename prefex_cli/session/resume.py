@@ -5,9 +5,10 @@ FILE is, the chain it belongs to is found (log/chain.py), every crashed segment 
 a valid MCAP in place (its original bytes kept beside it as ``SEGMENT.crashed``), and the new
 segment inherits everything the first segment recorded: subject, protocol, batch and seeds,
 participant and simulated-participant settings, exoskeleton, clock kind. An option given with
-``--resume`` that contradicts the record is refused, naming both values. Only these may
-legitimately change, and the new segment records them: ``--exo`` (another address of the same
-kind of device), ``--key-file``, ``--familiarize``, ``--overwrite``.
+``--resume`` that contradicts the record is refused, naming both values. Only the options
+declared ``OnResume.MAY_CHANGE`` in session/options.py may legitimately change (``MAY_CHANGE``:
+``--exo`` to another address of the same kind of device, ``--key-file``, ``--familiarize``,
+``--overwrite``), and the new segment records them.
 """
 
 from __future__ import annotations
@@ -17,24 +18,14 @@ import shutil
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from ..errors import SessionFileError, UsageError
+from ..errors import SessionFileError
 from ..failpoints import failpoint
 from ..log.chain import SEGMENT_GAP_NS, SessionChain, find_segments, read_chain
 from ..log.reader import read_session
 from ..log.salvage import SalvageReport, salvage
-from ..protocol import ProtocolSpec, recorded_protocol
-from ..records.events import Phase, PhaseStart
-from ..records.session import ClockKind, ExoKind, SegmentRecord, SessionKind
-from .settings import (
-    ExoSettings,
-    ParticipantKind,
-    ParticipantSettings,
-    SessionOptions,
-    SessionSettings,
-)
-
-#: Options that may differ from what the session recorded (a device's new address, a new key).
-MAY_CHANGE = ("--exo (the same kind of device)", "--key-file", "--familiarize", "--overwrite")
+from ..records.session import ClockKind, SegmentRecord, SessionKind
+from .options import SessionOptions, settings_from_record
+from .settings import SessionSettings
 
 
 @dataclass(frozen=True)
@@ -135,142 +126,6 @@ def inherited_settings(
 ) -> SessionSettings:
     """The settings the session recorded, for a job that continues it (``strict``: an option
     that contradicts the record is refused) or follows it, like its validation (an option
-    given replaces what was recorded)."""
-    metadata = chain.metadata
-    protocol = recorded_protocol(metadata, chain.first.path)
-    if strict:
-        _refuse_contradictions(chain, options, protocol)
-    elif options.protocol is not None:
-        protocol = options.protocol
-    fast = metadata.clock is ClockKind.VIRTUAL
-    settings = SessionSettings(
-        protocol=protocol,
-        subject=metadata.subject,
-        out=out,
-        exo=_exo(chain, options, strict),
-        participant=_participant(chain),
-        seed=metadata.seeds.batch,
-        fast=fast,
-        familiarize=_familiarize(chain, options),
-        overwrite=overwrite,
-    )
-    if strict:
-        return settings
-    return _overridden(settings, options)
-
-
-def _refuse_contradictions(
-    chain: SessionChain, options: SessionOptions, protocol: ProtocolSpec
-) -> None:
-    metadata, source = chain.metadata, chain.first.path
-    if options.protocol is not None and options.protocol.to_dict() != protocol.to_dict():
-        raise UsageError(
-            f"--protocol {options.protocol.source} is not the protocol {source} was recorded "
-            "with; resume without --protocol"
-        )
-    if options.fast is not None and options.fast != (metadata.clock is ClockKind.VIRTUAL):
-        ran = "on the virtual clock (--fast)" if options.fast is False else "in real time"
-        raise UsageError(
-            f"--{'fast' if options.fast else 'real-time'}: the session ran {ran} (recorded in "
-            f"{source}); resume with --resume and --out only"
-        )
-    participant = metadata.participant
-    recorded = {
-        "--subject": metadata.subject,
-        "--participant": participant.kind,
-        "--sim-seed": participant.seed,
-        "--sim-beta": participant.beta,
-        "--sim-weights": participant.given_weights,
-        "--seed": metadata.seeds.batch,
-    }
-    given = {
-        "--subject": options.subject,
-        "--participant": None if options.participant is None else options.participant.value,
-        "--sim-seed": options.sim_seed,
-        "--sim-beta": options.sim_beta,
-        "--sim-weights": options.sim_weights,
-        "--seed": options.seed,
-    }
-    for option, value in given.items():
-        if value is not None and value != recorded[option]:
-            raise UsageError(
-                f"{option} {_shown(value)} contradicts the session's {_shown(recorded[option])} "
-                f"(recorded in {source}); resume with --resume and --out only"
-            )
-
-
-def _overridden(settings: SessionSettings, options: SessionOptions) -> SessionSettings:
-    """A following job's settings: what was recorded, with every option given in its place."""
-    participant = settings.participant
-    if (
-        options.participant is not None
-        or options.sim_seed is not None
-        or (options.sim_beta is not None or options.sim_weights is not None)
-    ):
-        participant = ParticipantSettings(
-            options.participant or participant.kind,
-            participant.seed if options.sim_seed is None else options.sim_seed,
-            participant.beta if options.sim_beta is None else options.sim_beta,
-            options.sim_weights if options.sim_weights is not None else participant.weights,
-        )
-    exo = settings.exo
-    if options.sim_seed is not None:
-        exo = ExoSettings(exo.address, exo.key_file, options.sim_seed)
-    return replace(
-        settings,
-        subject=settings.subject if options.subject is None else options.subject,
-        participant=participant,
-        exo=exo,
-        seed=options.seed,
-        fast=settings.fast if options.fast is None else options.fast,
-    )
-
-
-def _exo(chain: SessionChain, options: SessionOptions, strict: bool) -> ExoSettings:
-    recorded = chain.segments[-1].metadata.exo  # the address the device was last reached at
-    walker_seed = chain.metadata.seeds.walker or 0
-    address = "sim" if recorded.kind is ExoKind.SIM else (recorded.address or "")
-    kind_changes = options.exo is not None and (options.exo == "sim") != (
-        recorded.kind is ExoKind.SIM
-    )
-    if strict and kind_changes:
-        raise UsageError(
-            f"--exo {options.exo} contradicts the session's exoskeleton "
-            f"({address}, recorded in {chain.first.path}); a resumed session keeps its device"
-        )
-    key_file = options.key_file or (Path(recorded.key_file) if recorded.key_file else None)
-    return ExoSettings(options.exo or address, key_file, walker_seed)
-
-
-def _participant(chain: SessionChain) -> ParticipantSettings:
-    recorded = chain.metadata.participant
-    kind = ParticipantKind(recorded.kind)
-    if kind is ParticipantKind.INTERACTIVE:
-        return ParticipantSettings(kind)
-    beta = 5.0 if recorded.beta is None else recorded.beta
-    return ParticipantSettings(kind, recorded.seed or 0, beta, recorded.given_weights)
-
-
-def _familiarize(chain: SessionChain, options: SessionOptions) -> bool:
-    """Walk the familiarization again only if asked, or if it was asked for and the session
-    never got past it."""
-    if options.familiarize is not None:
-        return options.familiarize
-    if not chain.metadata.familiarize:
-        return False
-    started = any(
-        isinstance(e.data, PhaseStart) and e.data.phase is not Phase.FAMILIARIZATION
-        for s in chain.segments
-        for e in s.events
-    )
-    return not started
-
-
-def _shown(value: object) -> str:
-    if isinstance(value, bool):
-        return "given" if value else "not given"
-    if isinstance(value, tuple):
-        return ",".join(f"{v:g}" for v in value)
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)
+    given replaces what was recorded). What each option does is declared in
+    session/options.py."""
+    return settings_from_record(chain, options, out, overwrite, strict)

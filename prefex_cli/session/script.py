@@ -26,12 +26,12 @@ from ..protocol import ProtocolSpec, load_protocol
 from ..yaml_section import Section, load_yaml_mapping
 from .frontend import OperatorInput, SessionObserver
 from .jobs import run_session, run_validation
+from .options import SessionOptions
 from .resume import prepare_resume
 from .settings import (
     ExoSettings,
     ParticipantKind,
     ParticipantSettings,
-    SessionOptions,
     SessionSettings,
     subject_walker_seed,
 )

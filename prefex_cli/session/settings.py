@@ -1,7 +1,8 @@
 """What a session, a validation or a study-script step runs with: frozen settings.
 
 ``prefex session``, ``prefex validate``, ``prefex run`` and ``prefex demo`` all describe what to
-run with these dataclasses; session/parts.py turns them into objects once.
+run with these dataclasses; session/parts.py turns them into objects once. The options that
+set them on the command line are declared in session/options.py.
 """
 
 from __future__ import annotations
@@ -95,44 +96,3 @@ def subject_walker_seed(subject: str) -> int:
     and one subject walks the same gait every time. The file records it (``seeds.walker``), and
     a resumed or validated session walks with the recorded seed."""
     return zlib.crc32(subject.encode("utf-8")) % 100_000
-
-
-@dataclass(frozen=True)
-class SessionOptions:
-    """What the experimenter gave for a session or a validation; None where nothing was given
-    (then a new session takes the default, a resumed one what its file recorded)."""
-
-    protocol: ProtocolSpec | None = None
-    subject: str | None = None
-    exo: str | None = None
-    key_file: Path | None = None
-    participant: ParticipantKind | None = None
-    sim_seed: int | None = None
-    sim_beta: float | None = None
-    sim_weights: tuple[float, ...] | None = None
-    seed: int | None = None
-    fast: bool | None = None
-    familiarize: bool | None = None
-
-    def new_session(self, protocol: ProtocolSpec, out: Path, overwrite: bool) -> SessionSettings:
-        """The settings of a session started afresh: each option given, else its default."""
-        sim_seed = 0 if self.sim_seed is None else self.sim_seed
-        participant = ParticipantSettings(
-            self.participant or ParticipantKind.INTERACTIVE,
-            sim_seed,
-            5.0 if self.sim_beta is None else self.sim_beta,
-            self.sim_weights,
-        )
-        subject = "S1" if self.subject is None else self.subject
-        walker = subject_walker_seed(subject) if self.sim_seed is None else self.sim_seed
-        return SessionSettings(
-            protocol=self.protocol or protocol,
-            subject=subject,
-            out=out,
-            exo=ExoSettings(self.exo or "sim", self.key_file, walker),
-            participant=participant,
-            seed=self.seed,
-            fast=bool(self.fast),
-            familiarize=bool(self.familiarize),
-            overwrite=overwrite,
-        )

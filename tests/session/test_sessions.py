@@ -31,8 +31,9 @@ from prefex_cli.records.events import (
 from prefex_cli.records.session import SegmentRecord, SessionData, SessionKind
 from prefex_cli.session.frontend import RecordingObserver, ScriptedKeys
 from prefex_cli.session.jobs import learner_for, run_session, run_validation
+from prefex_cli.session.options import SessionOptions
 from prefex_cli.session.resume import prepare_resume
-from prefex_cli.session.settings import ParticipantKind, SessionOptions
+from prefex_cli.session.settings import ParticipantKind
 
 from .conftest import settings_for
 

@@ -39,6 +39,7 @@ from .channels import (
     SALVAGE_RECORD,
     TELEMETRY_BLOCK_TOPIC,
 )
+from .damage import damage_line
 from .scan import FileScan, scan_file
 
 if TYPE_CHECKING:
@@ -79,11 +80,14 @@ def records_from_scan(scan: FileScan) -> SessionRecords:
     metadata = session_metadata(scan)
     salvage = scan.metadata.get(SALVAGE_RECORD, {})
     end_lost = not scan.complete or salvage.get("end_lost") == "true"
+    learning = latest_per_comparison(_learning(scan))
+    damage = damage_line(scan, (r.comparison for r in learning)) or salvage.get("damage") or None
     return SessionRecords(
         path=scan.path,
         metadata=metadata,
         events=_events(scan),
-        learning=latest_per_comparison(_learning(scan)),
+        learning=learning,
+        damage=damage,
         truncated=end_lost,
         segments=(scan.path,),
         salvaged_from=salvage.get("source"),
@@ -128,11 +132,13 @@ def _collector_paused() -> Iterator[None]:
 
 
 def session_metadata(scan: FileScan) -> SessionMetadata:
-    """The metadata message, after checking that this prefex can read the file's format."""
+    """The metadata message, after checking that this prefex can read the file's format: by the
+    message's format_version (its chunk passed its CRC), else by the MCAP Metadata record's
+    (which has no CRC: one flipped bit there must not refuse a readable file)."""
     record = scan.metadata.get(METADATA_RECORD)
-    if record is not None:
-        _check_version(scan.path, record.get("format_version"))
     messages = scan.messages.get(METADATA_TOPIC, [])
+    if record is not None and not messages:
+        _check_version(scan.path, record.get("format_version"))
     if not messages:
         if not scan.complete and not scan.channels:
             raise SessionFileError(

@@ -356,15 +356,6 @@ SESSION_OPTIONS: tuple[SessionOption, ...] = (
         read=_familiarize_again,
     ),
     SessionOption(
-        "note",
-        ("--note",),
-        str,
-        "A line about the session (the room, the device's fit), recorded in the file.",
-        "note",
-        default="",
-        recorded="options.note",
-    ),
-    SessionOption(
         "overwrite",
         ("--overwrite",),
         bool,

@@ -73,7 +73,6 @@ class SessionSettings:
     fast: bool = False
     familiarize: bool = False
     overwrite: bool = False
-    note: str = ""  # --note: a line about the session, recorded in the file
     lsl: bool = False  # publish markers and telemetry on Lab Streaming Layer (lsl/)
     lsl_wait_s: float = 60.0  # how long to wait for a recorder before the session starts
 

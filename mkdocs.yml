@@ -31,6 +31,7 @@ nav:
   - Devices:
       - A real exoskeleton over the network: network.md
       - Wire protocol: wire-protocol.md
+      - Checking a device: device-check.md
   - Files and formats:
       - Overview: files.md
       - Session file: session-format.md

@@ -23,7 +23,9 @@ def register(app: typer.Typer) -> None:
     app.add_typer(exo_app, name="exo")
 
 
-@exo_app.command("serve")
+@exo_app.command(
+    "serve", short_help="Serve the simulated exoskeleton over the wire protocol until Ctrl-C."
+)
 def serve(
     host: str = typer.Option(
         "127.0.0.1",
@@ -32,19 +34,28 @@ def serve(
         "default; 0.0.0.0 exposes the device to the network).",
     ),
     port: int = typer.Option(
-        0, "--port", min=0, max=65535, help="TCP port; 0 picks a free one (printed)."
+        0,
+        "--port",
+        min=0,
+        max=65535,
+        metavar="<int>",
+        help="TCP port; 0 picks a free one (printed).",
     ),
     key_file: Path = typer.Option(
         ..., "--key-file", help="The pre-shared key (made by `prefex exo keygen`), mode 0600."
     ),
     walker_seed: int = typer.Option(
-        0, "--walker-seed", min=0, help="Seed of the simulated person walking in the device."
+        0,
+        "--walker-seed",
+        min=0,
+        metavar="<int>",
+        help="Seed of the simulated person walking in the device.",
     ),
     protocol: Path | None = typer.Option(
         None,
         "--protocol",
         "-p",
-        help="Protocol whose safety, rate and lobe shape the device runs (default: the paper's).",
+        help="Protocol whose safety, rate and lobe shape the device runs.  [default: the paper's]",
     ),
 ) -> None:
     """Serve the simulated exoskeleton over the wire protocol, in real time, until Ctrl-C.
@@ -100,7 +111,9 @@ def keygen(
         console.print(f"Wrote a new key to {path} (mode 0600)", markup=False)
 
 
-@exo_app.command("check")
+@exo_app.command(
+    "check", short_help="Check that a device keeps the safety and timing contract, item by item."
+)
 def check(
     target: str = typer.Argument(
         ...,
@@ -114,8 +127,8 @@ def check(
         None,
         "--protocol",
         "-p",
-        help="Protocol whose limits, rate and lobe shape the device must keep (default: the "
-        "paper's).",
+        help="Protocol whose limits, rate and lobe shape the device must keep.  "
+        "[default: the paper's]",
     ),
     quick: bool = typer.Option(
         False, "--quick", help="A shorter run: each situation once, a short steady stretch."

@@ -19,8 +19,8 @@ from ..session.jobs import ValidationOutcome, run_session, run_validation
 from ..session.options import MAY_CHANGE, SessionOption, SessionOptions, command_options
 from ..session.resume import ResumePlan, inherited_settings, prepare_resume
 from ..session.runner import SessionOutcome
-from ..session.settings import SessionSettings
-from .common import as_command, console, protocol_option
+from ..session.settings import ParticipantKind, SessionSettings
+from .common import as_command, complete_exo, complete_protocol_file, console, protocol_option
 from .keys import TerminalKeys
 from .live import FastProgress, LiveDisplay, preferred_because
 
@@ -29,6 +29,24 @@ KEYS_HELP = (
     "equal, R repeat this comparison, P pause (assistance off, clock stopped), Q stop safely "
     "(the file is closed; --resume continues), S skip the familiarization walk."
 )
+VALIDATE_KEYS_HELP = (
+    "Keys during a validation: A / B the participant preferred the first / second profile, = "
+    "about equal, R repeat this comparison, P pause (assistance off, clock stopped), Q stop "
+    "safely (the file is closed; validate again with a new --out)."
+)
+
+
+def complete_participant(incomplete: str) -> list[str]:
+    """Shell completion of --participant."""
+    return [kind.value for kind in ParticipantKind if kind.value.startswith(incomplete)]
+
+
+#: The shell completion of the declared options that have one, by declared name.
+COMPLETIONS: dict[str, Callable[[str], list[str]]] = {
+    "protocol": complete_protocol_file,
+    "exo": complete_exo,
+    "participant": complete_participant,
+}
 
 F = TypeVar("F", bound=Callable[..., None])
 
@@ -61,7 +79,11 @@ def _parameter(option: SessionOption, command: str) -> inspect.Parameter:
         option.name,
         inspect.Parameter.KEYWORD_ONLY,
         default=typer.Option(
-            default, *option.flags, help=option.command_help(command), metavar=option.metavar
+            default,
+            *option.flags,
+            help=option.command_help(command),
+            metavar=option.metavar,
+            autocompletion=COMPLETIONS.get(option.name),
         ),
         annotation=option.type if default is not None else option.type | None,
     )
@@ -69,7 +91,7 @@ def _parameter(option: SessionOption, command: str) -> inspect.Parameter:
 
 def register(app: typer.Typer) -> None:
     app.command("session", epilog=KEYS_HELP)(session)
-    app.command("validate", epilog=KEYS_HELP)(validate)
+    app.command("validate", epilog=VALIDATE_KEYS_HELP)(validate)
 
 
 @with_options("session", after={"resume": "familiarize"})

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import typer
 
-from prefex_cli.cli.main import app
+from prefex_cli.cli.app import app
 from prefex_cli.errors import SessionAborted, UsageError
 from prefex_cli.log.chain import read_chain
 from prefex_cli.log.reader import read_session
@@ -35,8 +35,6 @@ def _params(name: str) -> list[str]:
     root = typer.main.get_command(app)
     context = root.context_class(root, info_name="prefex")
     command = root.get_command(context, name)  # type: ignore[attr-defined]
-    if hasattr(root, "loaded"):  # the lazily loaded root group
-        command = root.loaded(name)
     return [param.name for param in command.params]
 
 

@@ -13,6 +13,7 @@ import typer
 from rich.console import Console
 
 from ..errors import PrefexError, SessionAborted, UsageError
+from ..printable import printable
 
 if TYPE_CHECKING:  # loaded by the commands that use them, not by every command
     from rich.table import Table
@@ -28,8 +29,8 @@ err_console = Console(stderr=True, highlight=False)
 
 
 def error_line(text: str) -> None:
-    """One line on stderr as it is (no markup), through the error console."""
-    err_console.print(text, markup=False, soft_wrap=True)
+    """One line on stderr (no markup, control characters escaped), through the error console."""
+    err_console.print(printable(text), markup=False, soft_wrap=True)
 
 
 def set_debug(debug: bool) -> None:
@@ -61,7 +62,7 @@ def user_errors() -> Iterator[None]:
         if _state["debug"]:
             raise
         how = str(exc) or "Ctrl-C"
-        err_console.print(f"Stopped: interrupted ({how}).", markup=False)
+        err_console.print(printable(f"Stopped: interrupted ({how})."), markup=False)
         raise typer.Exit(130) from None
 
 

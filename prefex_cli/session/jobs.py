@@ -26,7 +26,8 @@ from ..errors import PrefexError, SessionAborted, SessionFileError, SessionWrite
 from ..exo.device import Exoskeleton
 from ..learning.learner import Learner
 from ..log.chain import SEGMENT_GAP_NS, SessionChain
-from ..log.naming import resume_command
+from ..log.lock import lock_new_session
+from ..log.naming import next_segment_path, resume_command
 from ..log.writer import SessionWriter
 from ..lsl.outlets import LslStreams
 from ..profiles import TorqueProfile
@@ -91,6 +92,20 @@ def run_session(
     resume: ResumePlan | None = None,
 ) -> SessionOutcome:
     """Run (or continue, with ``resume``) a learning session into ``settings.out``."""
+    lock = lock_new_session(settings.out) if resume is None else resume.lock
+    try:
+        return _run_session(settings, observer, keys, resume)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run_session(
+    settings: SessionSettings,
+    observer: SessionObserver | None,
+    keys: OperatorInput | None,
+    resume: ResumePlan | None,
+) -> SessionOutcome:
     protocol = settings.protocol
     run = _session_run(settings) if resume is None else _resumed_run(resume)
     learner = learner_for(protocol, run.batch, run.seeds.learner or 0)
@@ -232,7 +247,15 @@ def preferred_profile(chain: SessionChain, allow_incomplete: bool = False) -> To
             f"answered); finish it with `prefex session --resume {last} --out NEW.mcap`, or "
             "pass --allow-incomplete to validate what was learned so far",
         )
-    record = chain.metadata.batch[final.preferred_id]
+    batch = chain.metadata.batch
+    if not 0 <= final.preferred_id < len(batch):  # a crafted or damaged file
+        raise SessionFileError(
+            chain.segments[-1].path,
+            f"comparison {final.comparison}'s learning record prefers profile "
+            f"#{final.preferred_id}, which the session's batch of {len(batch)} profiles does "
+            "not hold",
+        )
+    record = batch[final.preferred_id]
     return TorqueProfile(record.features, final.preferred_id)
 
 
@@ -264,12 +287,22 @@ def _open(
             run.validation,
         )
         writer = SessionWriter.create(settings.out, metadata, overwrite=settings.overwrite)
+    except SessionWriteError as exc:  # not even the metadata fits: nothing was recorded
+        _safe(exo)
+        device.close()
+        _close_lsl(lsl)
+        raise SessionFileError(
+            exc.path,
+            f"cannot be written ({exc.reason}); assistance is off and nothing was recorded: "
+            "run the command again with --out on a disk with room",
+        ) from None
     except BaseException:
         _safe(exo)
         device.close()
         _close_lsl(lsl)
         raise
     publishers = lsl_publishers(lsl, clock)
+    closing: SessionWriteError | None = None
     driver = PhaseDriver(
         clock,
         exo,
@@ -291,7 +324,7 @@ def _open(
         raise SessionAborted(_stopped(settings, run, reason, writer)) from None
     except SessionWriteError as exc:
         _safe(exo)
-        raise SessionFileError(exc.path, _write_failed(settings, run, exc)) from None
+        raise SessionFileError(exc.path, _write_failed(settings, run, exc, writer)) from None
     except PrefexError as exc:
         _safe(exo)
         _log(driver, Error(str(exc)))
@@ -308,9 +341,15 @@ def _open(
         for publisher in publishers:
             if publisher.failure is not None:
                 _log(driver, Error(publisher.failure))
-        writer.close()
-        device.close()
-        _close_lsl(lsl)
+        try:
+            writer.close()
+        except SessionWriteError as exc:  # the summary did not fit: the records are kept
+            closing = exc
+        finally:
+            device.close()
+            _close_lsl(lsl)
+    if closing is not None:  # only reached when nothing else went wrong (said already)
+        raise SessionFileError(closing.path, _write_failed(settings, run, closing, writer))
 
 
 def _close_lsl(streams: LslStreams | None) -> None:
@@ -362,11 +401,28 @@ def _stopped(settings: SessionSettings, run: _Run, reason: str, writer: SessionW
     )
 
 
-def _write_failed(settings: SessionSettings, run: _Run, exc: SessionWriteError) -> str:
+def _write_failed(
+    settings: SessionSettings, run: _Run, exc: SessionWriteError, writer: SessionWriter
+) -> str:
+    """The one line of a write failure: why, that assistance is off, what is kept, and the
+    exact command that goes on (once there is room, or with --out on another disk)."""
     if run.kind is SessionKind.VALIDATION:
-        return f"cannot be written ({exc.reason}); assistance is off. Validate again elsewhere."
+        source = run.validation.source_session if run.validation is not None else "SESSION"
+        return (
+            f"cannot be written ({exc.reason}); assistance is off and the validation stopped. "
+            f"Once there is room, validate again: prefex validate {source} --out "
+            f"{next_segment_path(settings.out)} (or --out on a disk with room)"
+        )
+    learned = run.answered + writer.learning_records
+    planned = settings.protocol.comparisons
+    if learned >= planned:  # only the file's end (its summary and index) did not fit
+        return (
+            f"cannot be written ({exc.reason}); assistance is off and all {planned} answers "
+            "are kept: the session is complete (its file lacks only its index, which prefex "
+            "reads without)"
+        )
     return (
-        f"cannot be written ({exc.reason}); assistance is off and what was recorded up to the "
-        f"last flush is kept. To continue where there is room: prefex session --resume "
-        f"{settings.out} --out OTHER/NEW.mcap"
+        f"cannot be written ({exc.reason}); assistance is off and what was answered is kept "
+        f"({learned} of {planned} comparisons). Once there is room, continue: "
+        f"{resume_command(settings.out)} (or --out on a disk with room)"
     )

@@ -99,6 +99,8 @@ def test_an_option_recorded_under_options_is_written_inherited_and_checked(
     assert read_session(first).metadata.extra["options"] == {"waits": 7.5}
     plan = prepare_resume(first, tmp_path / "second.mcap", SessionOptions())
     assert plan.settings.lsl_wait_s == 7.5
+    assert plan.lock is not None
+    plan.lock.release()  # the plan holds the session's lock until its segment is written
     with pytest.raises(UsageError) as refused:
         prepare_resume(first, tmp_path / "second.mcap", SessionOptions(waits=3.0))
     assert str(refused.value) == (

@@ -29,6 +29,7 @@ nav:
       - LabRecorder and XDF: labrecorder.md
       - Designing a study: sweep.md
   - Devices:
+      - Connecting the lab's exoskeleton: devices.md
       - A real exoskeleton over the network: network.md
       - Wire protocol: wire-protocol.md
       - Checking a device: device-check.md

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
+from ..exo.plugins import split_spec
 from ..log.chain import SessionChain
 from ..protocol import ProtocolSpec, load_protocol, recorded_protocol
 from ..records.events import Phase, PhaseStart
@@ -174,7 +175,8 @@ def _recorded_address(chain: SessionChain) -> str:
 
 
 def _refuse_other_device(given: str, address: str, chain: SessionChain) -> None:
-    if (given == "sim") != (address == "sim"):
+    # the same plug-in may be reached elsewhere (another tcp:// address), never another one
+    if split_spec(given)[0] != split_spec(address)[0]:
         raise UsageError(
             f"--exo {given} contradicts the session's exoskeleton "
             f"({address}, recorded in {chain.first.path}); a resumed session keeps its device"
@@ -249,12 +251,14 @@ SESSION_OPTIONS: tuple[SessionOption, ...] = (
         "exo",
         ("--exo",),
         str,
-        "sim (the built-in simulator) or tcp://HOST:PORT (a device running the prefex wire "
-        "protocol).  [default: sim]",
+        "sim (the built-in simulator), tcp://HOST:PORT (a device running the prefex wire "
+        "protocol), hardware:BACKEND[:CONFIG] (the device kit in this process) or an installed "
+        "plug-in's NAME[:ARG] (prefex exo list).  [default: sim]",
         "exo.address",
         default="sim",
         on_resume=OnResume.MAY_CHANGE,
-        validate_help="sim or tcp://HOST:PORT.  [default: the session's device]",
+        validate_help="sim, tcp://HOST:PORT or a plug-in's NAME[:ARG].  "
+        "[default: the session's device]",
         recorded="exo.kind, exo.address",
         read=_recorded_address,
         refuse=_refuse_other_device,

@@ -8,8 +8,10 @@
 conditions to the next call as its initial ones. lfilter (direct form II transposed) does the
 same floating-point operations for every sample whatever came before it in the call, so a
 signal cut into calls anywhere gives the same bits as the whole signal in one call: a session
-gives the same telemetry at any tick size. scipy.signal is imported when a filter is built (it
-costs about 0.3 s), so commands that filter nothing never load it.
+gives the same telemetry at any tick size. scipy.signal (about 0.3 s to import) is imported with
+this module, which only the simulator, the phase estimator and the device kit import, so never
+while a clock runs: imported when the first filter was built, it made a simulator opened on a
+running clock start 0.4 s behind it (prefex exo check sim saw its first samples that late).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import signal
 
 from ...errors import UsageError
 
@@ -32,8 +35,6 @@ def butterworth_lowpass(
             f"Butterworth filter: need 0 < cutoff ({cutoff_hz} Hz) < half the "
             f"sample rate ({rate_hz} Hz)"
         )
-    from scipy import signal
-
     b, a = signal.butter(2, cutoff_hz, fs=rate_hz)
     return tuple(map(float, b)), tuple(map(float, a))
 
@@ -69,8 +70,6 @@ class RecursiveFilter:
             )
         if not np.all(np.abs(np.roots(a)) < 1.0):
             raise UsageError("recursive filter: the poles must lie inside the unit circle")
-        from scipy import signal
-
         self._lfilter = signal.lfilter
         self._b = np.asarray(b, dtype=float)
         self._a = np.asarray(a, dtype=float)

@@ -10,6 +10,7 @@ from typing import Any, TypeVar
 
 import typer
 from rich.table import Table
+from typer.core import TyperCommand
 
 from ..errors import UsageError
 from ..log.chain import read_chain
@@ -17,10 +18,17 @@ from ..printable import printable
 from ..records.features import FEATURE_NAMES, FEATURE_UNITS
 from ..session.frontend import NoInput, OperatorInput, SessionObserver
 from ..session.jobs import ValidationOutcome, run_session, run_validation
-from ..session.options import MAY_CHANGE, SessionOption, SessionOptions, command_options
+from ..session.options import (
+    BY_NAME,
+    FOXGLOVE,
+    MAY_CHANGE,
+    SessionOption,
+    SessionOptions,
+    command_options,
+)
 from ..session.resume import ResumePlan, inherited_settings, prepare_resume
 from ..session.runner import SessionOutcome
-from ..session.settings import ParticipantKind, SessionSettings
+from ..session.settings import LiveAddress, ParticipantKind, SessionSettings
 from .common import as_command, complete_exo, complete_protocol_file, console, protocol_option
 from .keys import TerminalKeys
 from .live import FastProgress, LiveDisplay, preferred_because
@@ -48,6 +56,27 @@ COMPLETIONS: dict[str, Callable[[str], list[str]]] = {
     "exo": complete_exo,
     "participant": complete_participant,
 }
+
+
+class LiveOptionCommand(TyperCommand):
+    """A command whose --foxglove takes its value only after '=' (--foxglove[=PORT]): alone, it
+    stands for the default address (typer's options always take a value otherwise)."""
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        end = args.index("--") if "--" in args else len(args)
+        given = [f"{FOXGLOVE}=" if arg == FOXGLOVE else arg for arg in args[:end]]
+        return super().parse_args(ctx, given + args[end:])
+
+
+def foxglove_option() -> Any:
+    """The --foxglove option as session and validate declare it, for ``prefex run`` too."""
+    return _parameter(BY_NAME["foxglove"], "session").default
+
+
+def live_address(value: str | None) -> LiveAddress | None:
+    """Where --foxglove serves (None when not given)."""
+    return None if value is None else LiveAddress.parse(value, FOXGLOVE)
+
 
 F = TypeVar("F", bound=Callable[..., None])
 
@@ -91,8 +120,8 @@ def _parameter(option: SessionOption, command: str) -> inspect.Parameter:
 
 
 def register(app: typer.Typer) -> None:
-    app.command("session", epilog=KEYS_HELP)(session)
-    app.command("validate", epilog=VALIDATE_KEYS_HELP)(validate)
+    app.command("session", epilog=KEYS_HELP, cls=LiveOptionCommand)(session)
+    app.command("validate", epilog=VALIDATE_KEYS_HELP, cls=LiveOptionCommand)(validate)
 
 
 @with_options("session", after={"resume": "familiarize"})

@@ -32,7 +32,7 @@ from ..protocol import ProtocolSpec, load_protocol, recorded_protocol
 from ..records.events import Phase, PhaseStart
 from ..records.features import FEATURE_NAMES
 from ..records.session import ClockKind, ExoKind
-from .settings import ParticipantKind, SessionSettings, subject_walker_seed
+from .settings import LiveAddress, ParticipantKind, SessionSettings, subject_walker_seed
 
 
 class OnResume(enum.StrEnum):
@@ -219,6 +219,18 @@ LSL_HELP = (
     "prefex-telemetry) for LabRecorder; real time only."
 )
 LSL_WAIT_HELP = "Seconds to wait for a recorder to connect before the session starts (0: none)."
+FOXGLOVE = "--foxglove"
+FOXGLOVE_HELP = (
+    "Serve the session live to the Foxglove app (Open connection, Foxglove WebSocket, at the "
+    "address printed; docs/foxglove.md): every channel of the session file as it is written, "
+    "plus live-only derived channels. Alone: 127.0.0.1:8765; --foxglove=PORT or "
+    "--foxglove=HOST:PORT (0: any free port). Needs prefex[live]."
+)
+
+
+def _live_address(text: str) -> LiveAddress:
+    return LiveAddress.parse(text, FOXGLOVE)
+
 
 #: Every option of ``prefex session`` and ``prefex validate`` that is a session setting, in
 #: the commands' order (``--out``, ``--resume`` and validate's SESSION and --allow-incomplete
@@ -388,6 +400,18 @@ SESSION_OPTIONS: tuple[SessionOption, ...] = (
         default=60.0,
         on_resume=OnResume.NOT_RECORDED,
         in_validate=InValidate.OWN,
+    ),
+    SessionOption(
+        "foxglove",
+        (FOXGLOVE,),
+        str,
+        FOXGLOVE_HELP,
+        "foxglove",
+        on_resume=OnResume.NOT_RECORDED,
+        in_validate=InValidate.OWN,
+        parse=_live_address,
+        metavar="[=[HOST:]PORT]",
+        shown_default="not served",
     ),
 )
 

@@ -14,7 +14,8 @@ A result file is JSON with these keys:
 - ``command``, ``date``, ``machine``, ``prefex``: how, when, where and on what it was measured;
 - ``figures``: the bench's JSON line, as printed;
 - ``table`` (optional): how the page shows the figures, ``{"columns": [...], "rows": [[...]]}``;
-  without it the page lists every figure by its key;
+  without it the page lists every figure by its key (unless ``list_figures`` is false: the
+  finding's own tables show them);
 - ``provenance`` (optional): where the figures were taken from when not by ``record`` (the
   results measured before result files existed were taken from the runs' printed output as
   the README of that time recorded them, and say so).
@@ -121,10 +122,11 @@ def _section(name: str, result: dict[str, Any]) -> list[str]:
     table = result.get("table")
     if table:
         lines += _table(table["columns"], table["rows"])
-    else:
+    elif result.get("list_figures", True):
         lines += _table(["figure", "value"], [[k, v] for k, v in _flat(result["figures"])])
-    how = f"Measured by `{result['command']}` on {result['date']} ({result['machine']}; prefex "
-    how += f"{result['prefex']})."
+    how = f"Measured by `{result['command']}` on {result['date']}"
+    details = "; prefex ".join(str(result[key]) for key in ("machine", "prefex") if key in result)
+    how += f" ({details})." if details else "."
     if result.get("provenance"):
         how += f" {result['provenance']}"
     lines += ["", how, ""]
@@ -142,6 +144,8 @@ def _cell(value: Any) -> str:
     if isinstance(value, dict) and "value" in value:
         text = _cell(value["value"])
         return f"{text} ({_cell(value['se'])})" if value.get("se") is not None else text
+    if isinstance(value, list):
+        return "[" + ", ".join(_cell(item) for item in value) + "]"
     if isinstance(value, float):
         return f"{value:.4g}"
     if value is None:

@@ -18,6 +18,11 @@ decision is computed exactly as before the other family existed. After each answ
 
     learner.fit_check()            # FitCheck: do the answers fit the model in use? (fit.py)
     learner.stop_decision(12)      # StopDecision: stop now? (stopping.py; 12 planned)
+
+With ``learning.no_preference`` > 0 the hypothesis "no preference" stands beside the model
+(nopreference.py): P(best) is averaged with 1/K by its probability and the stopping rule
+does not stop on a belief that the answers may carry nothing; the preferred profile and the
+queries are unchanged. ``learning.predictive_z`` adds the predictive check to fit_check().
 """
 
 from __future__ import annotations
@@ -40,9 +45,17 @@ from .average import Families
 from .belief import ParticleBelief
 from .decision import RewardChunk, RewardSummary, summarize_rewards
 from .fit import FitCheck, fit_check
+from .graded import GRADES, no_preference_log_probability
 from .ideal import CHUNK, IdealPointBelief
 from .likelihood import answer_code, require_equal_delta
 from .models import LearningModel
+from .nopreference import (
+    PredictiveCheck,
+    mixture_log_predictive,
+    no_preference_log_evidence,
+    no_preference_probability,
+    predictive_check,
+)
 from .pairs import candidate_pairs
 from .result import LearningResult
 from .schedule import AcquisitionSchedule
@@ -96,6 +109,7 @@ class Learner:
         self.belief: Belief = _make_belief(settings, self.streams, features.shape[1])
         self.families = _make_families(settings, self.streams, self.belief, features)
         self._history: list[tuple[int, int, Answer]] = []
+        self._grades: list[int | None] = []
         self._query: tuple[int, tuple[int, int]] | None = None
         self._summary: tuple[int, BeliefSummary] | None = None
         self._decision: tuple[int, RewardSummary, int] | None = None
@@ -169,8 +183,18 @@ class Learner:
             return AcquisitionContext(w, beta, self.features, pairs, rng)
         return AcquisitionContext.from_rewards(rewards, beta, self.features, pairs, rng, labels)
 
-    def record(self, i: int, j: int, answer: Answer | str) -> None:
-        """Record the answer to the pair (i, j): A means profile i preferred, B profile j."""
+    def record(self, i: int, j: int, answer: Answer | str | None, grade: int | None = None) -> None:
+        """Record the answer to the pair (i, j): A means profile i preferred, B profile j.
+        With ``learning.answers: graded``, ``grade`` in -2..2 (graded.py) instead: the answer
+        is then its sign (``answer`` is ignored; pass None)."""
+        if grade is not None:
+            if self.settings.answers != "graded" or not isinstance(self.belief, ParticleBelief):
+                raise UsageError("a graded answer needs learning.answers: graded (prefex mode)")
+            if isinstance(grade, bool) or grade not in GRADES:
+                raise UsageError(f"a grade must be one of 2, 1, 0, -1, -2, got {grade!r}")
+            answer = Answer.A if grade > 0 else Answer.B if grade < 0 else Answer.EQUAL
+        if answer is None:
+            raise UsageError("an answer (A, B or equal) is needed")
         for name, index in (("i", i), ("j", j)):
             if (
                 isinstance(index, bool)
@@ -187,7 +211,11 @@ class Learner:
         if code == 0:
             require_equal_delta(self.settings.equal_delta)
         started = time.perf_counter()
-        self.belief.record(self.features[i] - self.features[j], code)
+        if grade is not None and isinstance(self.belief, ParticleBelief):
+            self.belief.record(self.features[i] - self.features[j], code, int(grade))
+        else:
+            self.belief.record(self.features[i] - self.features[j], code)
+        self._grades.append(None if grade is None else int(grade))
         if self.families is not None:
             self.families.ideal.record(int(i), int(j), code)
         self._history.append((int(i), int(j), Answer(answer)))
@@ -222,6 +250,10 @@ class Learner:
                 preferred = int(np.argmax(self.features @ self.mean_direction()))
             else:
                 preferred = summary.lowest_regret_id
+            chance = self.no_preference()
+            if chance is not None:
+                uniform = chance / self.profile_count
+                summary = replace(summary, p_best=(1.0 - chance) * summary.p_best + uniform)
             self._decision = (step, summary, preferred)
         return self._decision[1], self._decision[2]
 
@@ -237,27 +269,97 @@ class Learner:
             block = slice(start, start + CHUNK)
             yield w[block] @ self.features.T, weights[block]
 
+    def _model_log_predictive(self) -> list[float]:
+        """log p(D_k | D_<k) of each answer under the model in use (prefex mode)."""
+        assert self.families is not None
+        linear = self.families.linear.log_predictive
+        ideal = self.families.ideal.log_predictive
+        if self.model is LearningModel.LINEAR:
+            return list(linear)
+        if self.model is LearningModel.IDEAL:
+            return list(ideal)
+        return mixture_log_predictive(linear, ideal, self.settings.linear_prior)
+
+    def no_preference_log_factor(self) -> float | None:
+        """log Z0 / Z, the Bayes factor of no preference against the model in use
+        (nopreference.py); None in aprel mode."""
+        if self.families is None:
+            return None
+        equal = [
+            answer is Answer.EQUAL and grade is None
+            for (_, _, answer), grade in zip(self._history, self._grades, strict=True)
+        ]
+        strict = [grade is None for grade in self._grades]
+        log_z0 = no_preference_log_evidence(
+            [e for e, s in zip(equal, strict, strict=True) if s], self.settings.equal_delta
+        )
+        log_z0 += sum(no_preference_log_probability(g) for g in self._grades if g is not None)
+        return log_z0 - float(sum(self._model_log_predictive()))
+
+    def no_preference(self) -> float | None:
+        """P(no preference | answers) (nopreference.py); None when the protocol does not
+        consider it (``no_preference`` 0) and in aprel mode."""
+        prior = self.settings.no_preference
+        log_factor = self.no_preference_log_factor()
+        if log_factor is None or prior <= 0:
+            return None
+        return no_preference_probability(prior, log_factor, 0.0)
+
+    def predictive(self) -> PredictiveCheck | None:
+        """The predictive check of the answers so far under the model in use
+        (nopreference.py); None in aprel mode."""
+        if self.families is None:
+            return None
+        # "about equal" and graded answers are left out (nopreference.py)
+        left_out = [
+            answer is Answer.EQUAL or grade is not None
+            for (_, _, answer), grade in zip(self._history, self._grades, strict=True)
+        ]
+        return predictive_check(self._model_log_predictive(), left_out)
+
+    def order_bias(self) -> tuple[float, float] | None:
+        """Posterior mean and standard deviation of the order bias b (the utility the
+        second-walked profile gains; belief.py), None when it is not modelled."""
+        bias = getattr(self.belief, "bias", None)
+        if bias is None:
+            return None
+        weights = self.belief.samples()[2]
+        mean = float(weights @ bias)
+        return mean, float(np.sqrt(max(0.0, float(weights @ (bias - mean) ** 2))))
+
     def fit_check(self) -> FitCheck | None:
         """Do the answers fit the model in use (fit.py)? None in aprel mode."""
         if self.families is None:
             return None
+        threshold = self.settings.predictive_z
+        predictive = self.predictive() if threshold > 0 else None
+        log_factor = self.no_preference_log_factor()
         return fit_check(
             self.model,
             self.families.linear.log_evidence,
             self.families.ideal.log_evidence,
             self.families.family_probabilities()[0],
             self.settings.fit_threshold,
+            no_preference=self.no_preference(),
+            predictive_z=None if predictive is None else predictive.z,
+            predictive_threshold=threshold,
+            order_bias=self.order_bias(),
+            no_preference_factor=(
+                None if log_factor is None else float(np.exp(min(700.0, log_factor)))
+            ),
         )
 
     def stop_decision(self, planned: int | None = None) -> StopDecision:
         """Whether the settings' stopping rule ends the session after the answers so far;
         ``planned``: the protocol's comparisons (the rule's maximum when it sets none)."""
         summary, preferred = self.decision()
+        chance = self.no_preference()
         return self.settings.stop.decide(
             len(self._history),
             float(summary.p_best[preferred]),
             summary.expected_regret(preferred),
             planned,
+            0.0 if chance is None else chance,
         )
 
     def summary(self) -> BeliefSummary:
@@ -280,6 +382,8 @@ class Learner:
         if self.families is not None and self.model is not LearningModel.LINEAR:
             beta_mean, beta_median = self.families.beta_summary()
         top = np.argsort(-p_best, kind="stable")[:TOP_PROFILES]
+        check = self.fit_check()
+        bias = self.order_bias()
         return LearningResult(
             preferred_id=preferred,
             weights_mean=dict(zip(FEATURE_NAMES, map(float, summary.mean_direction), strict=True)),
@@ -299,6 +403,10 @@ class Learner:
             p_best_preferred=float(p_best[preferred]),
             expected_regret=decision.expected_regret(preferred),
             **self._family_figures(),
+            no_preference=self.no_preference(),
+            order_bias=None if bias is None else bias[0],
+            order_bias_sd=None if bias is None else bias[1],
+            notice=check.message if check is not None and check.misfit else None,
         )
 
     def _family_figures(self) -> dict[str, dict[str, float] | None]:
@@ -397,4 +505,5 @@ def _make_belief(settings: LearnerSettings, streams: RandomStreams, dimension: i
         dimension,
         settings.resample_threshold,
         settings.move_sweeps,
+        settings.order_bias,
     )

@@ -18,6 +18,10 @@ searches on the same seeds save about half a comparison more and no more: both t
 together (``python -m bench.tuning``, 27,675 rules) and rules on the value of the next answer
 (value.py, ``python -m bench.stop_value``); neither reaches the issue's 10 comparisons, so
 AUTO_STOP is still the earlier choice.
+
+With the no-preference component on (``learning.no_preference``, nopreference.py), no rule
+ends a session early while P(no preference | answers) >= NO_PREFERENCE_STOP: a belief that the
+answers may carry nothing is no reason to conclude (the session walks on to its maximum).
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ from typing import Any
 from ..errors import InvalidSetting
 
 MAX_COMPARISONS = 100
+#: No early stop while P(no preference) is at least this (bench/no_preference.py).
+NO_PREFERENCE_STOP = 0.05
 
 
 @dataclass(frozen=True)
@@ -77,11 +83,17 @@ class StopRule:
         return self.max_comparisons if self.max_comparisons is not None else planned
 
     def decide(
-        self, comparisons: int, p_best: float, expected_regret: float, planned: int | None = None
+        self,
+        comparisons: int,
+        p_best: float,
+        expected_regret: float,
+        planned: int | None = None,
+        no_preference: float = 0.0,
     ) -> StopDecision:
         """The decision after ``comparisons`` answers, from the preferred profile's P(best)
         and expected regret; ``planned``: the protocol's comparisons (None: no count limit
-        other than max_comparisons)."""
+        other than max_comparisons); ``no_preference``: P(no preference | answers) (module
+        doc; 0 without the component)."""
         limit = self.limit(planned) if self.enabled else planned
         if limit is not None and comparisons >= limit:
             return StopDecision(True, f"all {limit} comparisons done", comparisons)
@@ -91,6 +103,13 @@ class StopRule:
         if comparisons < self.min_comparisons:
             return StopDecision(
                 False, f"at least {self.min_comparisons} comparisons first", comparisons
+            )
+        if crossed is not None and no_preference >= NO_PREFERENCE_STOP:
+            return StopDecision(
+                False,
+                f"{crossed}, but the answers may carry no preference "
+                f"(P {no_preference:.2f} >= {NO_PREFERENCE_STOP:g})",
+                comparisons,
             )
         if crossed is not None:
             return StopDecision(True, crossed, comparisons)
@@ -110,6 +129,23 @@ class StopRule:
         if self.expected_regret is not None:
             parts.append(f"expected regret {expected_regret:.3f} > {self.expected_regret:g}")
         return "; ".join(parts)
+
+    def length_lines(self, planned: int) -> list[str]:
+        """How long a session under this rule is, for ``prefex protocol show``: the maximum
+        the protocol states, and the measured distribution of comparisons for a rule in
+        MEASURED_LENGTHS (none for ``stop: none``)."""
+        if not self.enabled:
+            return []
+        limit = self.limit(planned)
+        lines = [f"learning.stop: a session walks at most {limit} comparisons"]
+        measured = MEASURED_LENGTHS.get(self)
+        if measured is not None:
+            median, p90, most, source = measured
+            lines.append(
+                f"measured: median {median:g}, 90th percentile {p90:g}, maximum {most:g} "
+                f"comparisons ({source})"
+            )
+        return lines
 
     def to_document(self) -> str | dict[str, Any]:
         """``none``, or the rule as a protocol's ``learning.stop`` mapping."""
@@ -141,6 +177,16 @@ def _check_whole(name: str, value: object, low: int, high: int) -> None:
 NO_STOP = StopRule()
 #: ``stop: auto`` (measured: README, "How the learner works").
 AUTO_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=16)  # bench/tuning.py
+#: A rule whose 90th percentile is its stated maximum of 14 (docs/learner.md, "A plannable
+#: day": as good as fixed 12 on the tuning seeds, within a standard error of it on the report
+#: seeds): set it as a learning.stop mapping.
+PLANNABLE_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=14)
+#: Measured comparisons walked (median, 90th percentile, maximum, where measured).
+_MEASURED_ON = "120 simulated linear people of beta 5, beta inferred, bench.no_preference"
+MEASURED_LENGTHS: dict[StopRule, tuple[float, float, float, str]] = {
+    AUTO_STOP: (10.5, 16, 16, _MEASURED_ON),
+    PLANNABLE_STOP: (10.5, 14, 14, _MEASURED_ON),
+}
 STOP_KEYS = ("p_best", "expected_regret", "min_comparisons", "max_comparisons")
 
 

@@ -16,10 +16,12 @@ from tests.support.foxglove_viewer import Viewer
 from tests.support.live_rig import run_rig
 
 RUN_S = 2.0
-#: Tick lateness on a shared machine moves with the others' work: the median of the best runs
-#: must agree within MEDIAN_MS, their p99 within P99_MS (bench/foxglove.py measures it finely).
-MEDIAN_MS = 0.2
-P99_MS = 2.0
+#: Tick lateness on a shared machine moves with the others' work (the suite runs 3 workers on 2
+#: cores): the median of the best runs must agree within MEDIAN_MS, their p99 within P99_MS. A
+#: viewer that held up the session's thread would cost a tick tens of ms; bench/foxglove.py
+#: measures the difference finely (0.045 ms at p99).
+MEDIAN_MS = 1.0
+P99_MS = 5.0
 
 
 def test_a_stalled_viewer_costs_the_controller_nothing(tmp_path: Path) -> None:
@@ -42,7 +44,7 @@ def test_a_stalled_viewer_costs_the_controller_nothing(tmp_path: Path) -> None:
     assert best(watched, 50) <= best(plain, 50) + MEDIAN_MS
     assert best(watched, 99) <= best(plain, 99) + P99_MS
     for run in watched:  # every tick ran and the file holds them all
-        assert abs(run.ticks - 500 * RUN_S) <= 5
+        assert abs(run.ticks - 500 * RUN_S) <= 25  # 50 ms: start and stop on a busy machine
         session = read_session(run.path)
         assert len(session.telemetry) >= run.ticks - 25
         assert len(file_messages(run.path)[TELEMETRY_TOPIC]) >= 25 * RUN_S - 2

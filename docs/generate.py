@@ -10,7 +10,8 @@
   default, what ``--resume`` and ``validate`` do with it, where the session file records it.
 - ``reference/protocol-keys.md``: every protocol key with its default (a protocol file with no
   keys, as the loader resolves it) and its range (the ranges the loader checks), and its meaning
-  (the comment at that key in protocols/ramella2024.yaml, the commented paper protocol).
+  (the comment at that key in protocols/ramella2024.yaml, the commented paper protocol); a
+  ``learning`` key's range and meaning come from its declaration (learning/settings.py).
 - ``evaluation.md``: the tables of the committed result files in bench/results/
   (bench/results.py renders them).
 
@@ -33,6 +34,7 @@ import typer  # noqa: E402
 
 from bench.results import render_evaluation  # noqa: E402
 from prefex_cli.cli.app import app  # noqa: E402
+from prefex_cli.learning.settings import learning_keys  # noqa: E402
 from prefex_cli.protocol import protocol_from_text  # noqa: E402
 from prefex_cli.protocol_ranges import RANGES, feature_bound  # noqa: E402
 from prefex_cli.session.options import reference_rows  # noqa: E402
@@ -123,6 +125,9 @@ def session_options_page() -> str:
 def protocol_keys_page() -> str:
     defaults = protocol_from_text("{}", "defaults").to_dict()
     meanings = _comments(REPO / "protocols" / "ramella2024.yaml")
+    meanings |= {f"learning.{name}": declared.help for name, declared in learning_keys()}
+    for name, declared in learning_keys():  # a key listed only when set, at its default
+        defaults["learning"].setdefault(name, declared.default)
     lines = [
         "# Protocol key reference",
         "",
@@ -168,9 +173,14 @@ def _value(value: Any) -> str:
 def _range(key: str) -> str:
     if key in RANGES:
         return str(RANGES[key])
+    if key.startswith("learning.") and key.count(".") == 1:
+        return _cell(LEARNING_RANGES.get(key.split(".", 1)[1], ""))
     if key.startswith("features.ranges."):
         return str(feature_bound(key.rsplit(".", 1)[1]))
     return ""
+
+
+LEARNING_RANGES = {name: declared.check.range for name, declared in learning_keys()}
 
 
 def _comments(path: Path) -> dict[str, str]:

@@ -1,26 +1,26 @@
 """LearnerSettings: everything that configures a learner, checked once, and its protocol section.
 
+Each setting is declared once, as a field of :class:`LearnerSettings` made by :func:`key`:
+its default, its check (and so its range), its meaning, whether a protocol file's
+``learning:`` section holds it and how :meth:`LearnerSettings.to_document` lists it. The
+protocol section's parsing (:func:`parse_learning`), the checks, the document and the protocol
+key reference (docs/reference/protocol-keys.md: each learning key's range and meaning,
+:func:`learning_keys`) all come from these declarations; the protocol loader only hands the
+section over.
+
 A mode carries its own defaults (``MODE_DEFAULTS``): ``LearnerSettings(mode="aprel")`` alone is
 APReL's configuration (mutual information, repeated pairs allowed, the pair walked in the order
-chosen). The protocol file's ``learning:`` section is read here too (:func:`parse_learning`),
-so the learning core owns its keys, its defaults and its checks; the protocol loader only hands
-it the section.
-
-Every value has a documented range, checked here once (the README's protocol-key table
-repeats it): beta in (0, 100] or infer; beta_prior 0.01 <= min <= max <= 100; equal_delta in
-[0, 2]; prior_samples in [100, 1,000,000]; linear_prior in [0.01, 0.99]; fit_threshold in
-[1, 1000]; no_preference in [0, 0.99]; predictive_z in [0, 10]; order_bias in [0, 2];
-the stop rule's values (stopping.py); seed >= 0; scoring_samples in [10, 100,000];
-resample_threshold in (0, 1]; move_sweeps in [1, 100]. A beta above 100 on features scaled to
-[0, 1] is a participant who never errs, and more particles than a million only cost memory.
+chosen). A beta above 100 on features scaled to [0, 1] is a participant who never errs, and
+more particles than a million only cost memory.
 """
 
 from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field, fields
+from typing import Any, Generic, TypeVar, overload
 
 from ..errors import InvalidSetting, UsageError
 from ..yaml_section import Section
@@ -75,113 +75,342 @@ MODE_DEFAULTS: dict[LearningMode, ModeDefaults] = {
 LEARNING_MODES: tuple[str, ...] = tuple(mode.value for mode in LearningMode)
 
 
-@dataclass(frozen=True, init=False)
+class Listed(enum.Enum):
+    """How :meth:`LearnerSettings.to_document` lists a setting."""
+
+    ALWAYS = "always"
+    WHEN_SET = "when not its default"  # a protocol without it reads as before
+    NEVER = "never"  # not a protocol key
+
+
+@dataclass(frozen=True)
+class Check:
+    """A setting's check: the value as kept, or InvalidSetting(name, expected, got); ``range``
+    is what the key reference shows."""
+
+    run: Callable[[str, Any, Any], Any]  # (name, value, the settings checked so far)
+    range: str = ""
+
+    def __call__(self, name: str, value: Any, settings: Any) -> Any:
+        return self.run(name, value, settings)
+
+
+@dataclass(frozen=True)
+class LearningKey:
+    """One learner setting, declared once (see :func:`key`)."""
+
+    default: Any
+    check: Check
+    help: str
+    listed: Listed = Listed.ALWAYS
+    read: Callable[[Section, str], Any] | None = None  # how the protocol section gives it
+    write: Callable[[Any], Any] | None = None  # how the document shows it
+
+    @property
+    def protocol(self) -> bool:
+        return self.listed is not Listed.NEVER
+
+
+E = TypeVar("E", bound=enum.Enum)
+
+
+class Named(Generic[E]):
+    """A declared setting whose value is an enum, given as a member or as its text (the check
+    makes it the member): ``LearnerSettings(mode="aprel")`` type-checks, ``settings.mode`` is a
+    LearningMode. The field's declaration is the descriptor's ``declared``."""
+
+    def __init__(self, declared: LearningKey) -> None:
+        self.declared = declared
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    @overload
+    def __get__(self, obj: None, owner: Any) -> E: ...
+    @overload
+    def __get__(self, obj: object, owner: Any) -> E: ...
+    def __get__(self, obj: object | None, owner: Any) -> E:
+        if obj is None:
+            return self.declared.default
+        return obj.__dict__[self.name]
+
+    def __set__(self, obj: object, value: E | str) -> None:
+        obj.__dict__[self.name] = value
+
+
+def named(default: E, check: Check, help: str) -> Named[E]:
+    """A LearnerSettings field of an enum (see :class:`Named`), declared as :func:`key`."""
+    return Named(LearningKey(default, check, help))
+
+
+def key(
+    default: Any,
+    check: Check,
+    help: str,
+    listed: Listed = Listed.ALWAYS,
+    read: Callable[[Section, str], Any] | None = None,
+    write: Callable[[Any], Any] | None = None,
+) -> Any:
+    """A field of LearnerSettings with its declaration in the field's metadata."""
+    declared = LearningKey(default, check, help, listed, read, write)
+    return field(default=default, metadata={"key": declared})
+
+
+# -- checks: one per kind of value, each raising InvalidSetting(name, expected, got) -----------
+
+
+def _number(name: str, value: object, expected: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InvalidSetting(name, expected, value)
+    return float(value)
+
+
+def in_range(low: float, high: float) -> Check:
+    def run(name: str, value: object, _: Any) -> float:
+        expected = f"a number in [{low:g}, {high:g}]"
+        number = _number(name, value, expected)
+        if not low <= number <= high:
+            raise InvalidSetting(name, expected, value)
+        return number
+
+    return Check(run, f"[{low:g}, {high:g}]")
+
+
+def fraction() -> Check:
+    def run(name: str, value: object, _: Any) -> float:
+        number = _number(name, value, "a number in (0, 1]")
+        if not 0 < number <= 1:
+            raise InvalidSetting(name, "a number in (0, 1]", value)
+        return number
+
+    return Check(run, "(0, 1]")
+
+
+def whole(minimum: int, maximum: int | None = None) -> Check:
+    def run(name: str, value: object, _: Any) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise InvalidSetting(name, f"a whole number >= {minimum}", value)
+        if maximum is not None and value > maximum:
+            raise InvalidSetting(name, f"a whole number <= {maximum:,}", value)
+        return value
+
+    shown = f">= {minimum}" if maximum is None else f"[{minimum}, {maximum:,}]"
+    return Check(run, shown)
+
+
+def mode_default(attribute: str) -> Check:
+    """True or false, or None for the mode's default (``MODE_DEFAULTS``)."""
+
+    def run(name: str, value: object, settings: Any) -> bool:
+        if value is None:
+            value = getattr(MODE_DEFAULTS[settings.mode], attribute)
+        if not isinstance(value, bool):
+            raise InvalidSetting(name, "true or false", value)
+        return value
+
+    return Check(run, "true, false")
+
+
+def _mode(name: str, value: object, _: Any) -> LearningMode:
+    if isinstance(value, LearningMode):
+        return value
+    try:
+        return LearningMode(str(value)) if isinstance(value, str) else LearningMode("")
+    except ValueError:
+        raise InvalidSetting("mode", "one of " + ", ".join(LEARNING_MODES), value) from None
+
+
+def _model(name: str, value: object, settings: Any) -> LearningModel:
+    try:
+        model = LearningModel(value) if isinstance(value, str) else LearningModel("")
+    except ValueError:
+        raise InvalidSetting("model", "one of " + ", ".join(LEARNING_MODELS), value) from None
+    if settings.mode is LearningMode.APREL and model not in (
+        LearningModel.LINEAR,
+        LearningModel.AUTO,
+    ):
+        raise InvalidSetting("model", "linear or auto in aprel mode (APReL is linear)", model.value)
+    return model
+
+
+def _acquisition(name: str, value: object, settings: Any) -> str:
+    if value is None:
+        value = MODE_DEFAULTS[settings.mode].acquisition
+    try:
+        return check_schedule(value)  # type: ignore[arg-type]  # checked there
+    except UsageError:
+        expected = "one of " + ", ".join(ACQUISITION_NAMES) + f", auto, or {SCHEDULE_STAGES}"
+        raise InvalidSetting("acquisition", expected, value) from None
+
+
+def _beta(name: str, value: object, _: Any) -> float | None:
+    if value is None:
+        return None
+    beta = _number("beta", value, "a positive number")
+    if beta <= 0:
+        raise InvalidSetting("beta", "a positive number", value)
+    if beta > BETA_MAX:
+        raise InvalidSetting("beta", f"a number <= {BETA_MAX:g}", value)
+    return beta
+
+
+def _read_beta(section: Section, name: str) -> float | None:
+    raw = section.raw(name, "infer")
+    if raw == "infer":
+        return None
+    if isinstance(raw, str):
+        raise section.error(name, "expected a positive number or 'infer'", raw)
+    return raw  # checked by the settings
+
+
+def _beta_prior(name: str, value: object, _: Any) -> tuple[float, float]:
+    low_bound, high_bound = BETA_PRIOR_RANGE
+    expected = f"[min, max] with {low_bound:g} <= min <= max <= {high_bound:g}"
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise InvalidSetting("beta_prior", expected, value)
+    low, high = (_number("beta_prior", v, expected) for v in value)
+    if not low_bound <= low <= high <= high_bound:
+        raise InvalidSetting("beta_prior", expected, [low, high])
+    return low, high
+
+
+def _stop(name: str, value: object, _: Any) -> StopRule:
+    if value is None:
+        return NO_STOP
+    if not isinstance(value, StopRule):
+        raise InvalidSetting("stop", "a stopping rule", value)
+    return value
+
+
+def _pair_limits(name: str, value: object, _: Any) -> PairLimits:
+    return PairLimits() if value is None else value  # type: ignore[return-value]
+
+
+def _answers(name: str, value: object, settings: Any) -> str:
+    if value not in ANSWER_KINDS:
+        raise InvalidSetting("answers", "binary or graded", value)
+    if value == "graded" and settings.mode is LearningMode.APREL:
+        raise InvalidSetting("answers", "binary in aprel mode", value)
+    return str(value)
+
+
+@dataclass(frozen=True)
 class LearnerSettings:
     """The learner's configuration (a protocol's ``learning`` section plus a seed).
 
-    mode: a :class:`LearningMode`; ``acquisition``, ``exclude_asked`` and ``shuffle_order``
-    left as None take the mode's defaults. model: the reward model decided with (models.py;
-    ``resolved_model`` is ``auto`` resolved); linear_prior: the prior probability of the linear
-    family in the ``average`` model; stop: when a session may end early (stopping.py);
-    fit_threshold: the Bayes factor at which the fit check warns (fit.py; the default was
-    tuned for the default pairs, bench.fit_power --tune-on tunes one for other schedules).
-    acquisition: an acquisition schedule (schedule.py), or ``auto`` for the one measured best
-    for the model and for how beta is treated; ``schedule`` is the resolved one. beta: fixed
-    rationality, or None to infer it with a log-uniform prior over ``beta_prior``.
-    equal_delta: the weak-comparison delta of "about equal" answers. exclude_asked: never ask
-    a pair twice (while another is left). prior_samples: the number of particles M of each
-    family. scoring_samples: S, the equally weighted samples queries are scored on.
-    resample_threshold: resample-move when ESS < threshold * M. move_sweeps: MH sweeps per
-    rejuvenation. shuffle_order: which profile of a chosen pair is walked first is drawn at
-    random (seeded), so order effects in the person average out. no_preference: the prior
-    probability of "these answers carry no preference" (nopreference.py; 0: not considered,
-    the learner of before). predictive_z: the answers are flagged when the predictive check's
-    z is at or below -predictive_z (nopreference.py; 0: no check). order_bias: the prior
-    standard deviation of the order bias b the linear belief infers (belief.py; 0: not
-    modelled). answers: ``binary`` (A / B / about equal) or ``graded`` (five grades, graded.py).
-    Ranges: module doc.
+    Each field is declared once with its default, its check and its meaning (:func:`key`);
+    ``acquisition``, ``exclude_asked`` and ``shuffle_order`` left as None take the mode's
+    defaults. ``resolved_model`` is ``model`` with ``auto`` resolved, ``schedule`` the
+    acquisition schedule (schedule.py) with ``auto`` resolved.
     """
 
-    mode: LearningMode
-    model: LearningModel
-    acquisition: str
-    beta: float | None
-    beta_prior: tuple[float, float]
-    equal_delta: float
-    exclude_asked: bool
-    prior_samples: int
-    seed: int
-    scoring_samples: int
-    resample_threshold: float
-    move_sweeps: int
-    shuffle_order: bool
-    linear_prior: float
-    stop: StopRule
-    fit_threshold: float = MISFIT_BAYES_FACTOR
-    pair_limits: PairLimits = field(default_factory=PairLimits)
-    no_preference: float = 0.0
-    predictive_z: float = 0.0
-    order_bias: float = 0.0
-    answers: str = "binary"
+    mode: Named[LearningMode] = named(
+        LearningMode.PREFEX,
+        Check(_mode, "prefex, aprel"),
+        "prefex | aprel (APReL's exact settings, for comparison)",
+    )
+    model: Named[LearningModel] = named(
+        LearningModel.AUTO,
+        Check(_model, "linear, ideal, average, auto"),
+        "reward model: linear (the paper's), ideal, average, auto (README)",
+    )
+    acquisition: str = key(
+        None,
+        Check(_acquisition, "auto, a name, or a schedule"),
+        "how pairs are chosen: auto, a name, or a schedule (README)",
+    )
+    beta: float | None = key(
+        None,
+        Check(_beta, f"(0, {BETA_MAX:g}] or infer"),
+        "rationality: a number to fix it, or infer (the prior below)",
+        read=_read_beta,
+        write=lambda beta: "infer" if beta is None else beta,
+    )
+    beta_prior: tuple[float, float] = key(
+        (0.5, 20.0),
+        Check(_beta_prior, f"{BETA_PRIOR_RANGE[0]:g} <= min <= max <= {BETA_PRIOR_RANGE[1]:g}"),
+        "log-uniform prior of beta when inferred",
+        read=lambda section, name: section.interval(name, [0.5, 20.0]),
+    )
+    equal_delta: float = key(
+        0.1,
+        in_range(0.0, EQUAL_DELTA_MAX),
+        'APReL\'s weak-comparison delta for "about equal" answers',
+    )
+    exclude_asked: bool = key(None, mode_default("exclude_asked"), "never ask the same pair twice")
+    prior_samples: int = key(
+        20000, whole(*PRIOR_SAMPLES_RANGE), "prior draws of the belief (importance sampling)"
+    )
+    linear_prior: float = key(
+        0.5,
+        in_range(*LINEAR_PRIOR_RANGE),
+        "prior probability of the linear family in the average model",
+    )
+    stop: StopRule = key(
+        NO_STOP,
+        Check(_stop, "none, auto, or a rule"),
+        "end early once the best is clear: none, auto, or a rule (README)",
+        read=lambda section, name: _parse_stop(section),
+        write=lambda rule: rule.to_document(),
+    )
+    fit_threshold: float = key(
+        MISFIT_BAYES_FACTOR,
+        in_range(*FIT_THRESHOLD_RANGE),
+        "the Bayes factor at which the fit check warns (the default was tuned for the default "
+        "pairs; bench.fit_power --tune-on tunes one for other schedules)",
+    )
+    no_preference: float = key(
+        0.0,
+        in_range(0.0, NO_PREFERENCE_MAX),
+        'the prior probability of "these answers carry no preference" (nopreference.py; 0: not '
+        "considered, the learner of before)",
+        Listed.WHEN_SET,
+    )
+    predictive_z: float = key(
+        0.0,
+        in_range(0.0, PREDICTIVE_Z_MAX),
+        "the answers are flagged when the predictive check's z is at or below -predictive_z "
+        "(nopreference.py; 0: no check)",
+        Listed.WHEN_SET,
+    )
+    order_bias: float = key(
+        0.0,
+        in_range(0.0, ORDER_BIAS_MAX),
+        "the prior standard deviation of the order bias b the linear belief infers (belief.py; "
+        "0: not modelled)",
+        Listed.WHEN_SET,
+    )
+    answers: str = key(
+        "binary",
+        Check(_answers, "binary, graded"),
+        "binary (A / B / about equal) or graded (five grades, graded.py)",
+        Listed.WHEN_SET,
+    )
+    seed: int = key(0, whole(0), "the learner's seed", Listed.NEVER)
+    scoring_samples: int = key(
+        1000,
+        whole(*SCORING_SAMPLES_RANGE),
+        "S, the equally weighted samples queries are scored on",
+        Listed.NEVER,
+    )
+    resample_threshold: float = key(
+        0.5, fraction(), "resample-move when ESS < threshold * M", Listed.NEVER
+    )
+    move_sweeps: int = key(5, whole(*MOVE_SWEEPS_RANGE), "MH sweeps per rejuvenation", Listed.NEVER)
+    shuffle_order: bool = key(
+        None,
+        mode_default("shuffle_order"),
+        "which profile of a chosen pair is walked first is drawn at random (seeded), so order "
+        "effects in the person average out",
+        Listed.NEVER,
+    )
+    pair_limits: PairLimits = key(
+        None, Check(_pair_limits), "which pairs may be asked (pairs.py)", Listed.NEVER
+    )
 
-    def __init__(
-        self,
-        mode: LearningMode | str = LearningMode.PREFEX,
-        acquisition: str | None = None,
-        beta: float | None = None,
-        beta_prior: tuple[float, float] = (0.5, 20.0),
-        equal_delta: float = 0.1,
-        exclude_asked: bool | None = None,
-        prior_samples: int = 20000,
-        seed: int = 0,
-        scoring_samples: int = 1000,
-        resample_threshold: float = 0.5,
-        move_sweeps: int = 5,
-        shuffle_order: bool | None = None,
-        pair_limits: PairLimits | None = None,
-        model: LearningModel | str = LearningModel.AUTO,
-        linear_prior: float = 0.5,
-        stop: StopRule | None = None,
-        fit_threshold: float = MISFIT_BAYES_FACTOR,
-        no_preference: float = 0.0,
-        predictive_z: float = 0.0,
-        order_bias: float = 0.0,
-        answers: str = "binary",
-    ) -> None:
-        checked_mode = _mode(mode)
-        defaults = MODE_DEFAULTS[checked_mode]
-        values: dict[str, Any] = {
-            "mode": checked_mode,
-            "model": _model(model, checked_mode),
-            "acquisition": _acquisition(
-                defaults.acquisition if acquisition is None else acquisition
-            ),
-            "beta": _beta(beta),
-            "beta_prior": _beta_prior(beta_prior),
-            "equal_delta": _in_range("equal_delta", equal_delta, 0.0, EQUAL_DELTA_MAX),
-            "exclude_asked": defaults.exclude_asked if exclude_asked is None else exclude_asked,
-            "prior_samples": _whole("prior_samples", prior_samples, *PRIOR_SAMPLES_RANGE),
-            "seed": _whole("seed", seed, 0),
-            "scoring_samples": _whole("scoring_samples", scoring_samples, *SCORING_SAMPLES_RANGE),
-            "resample_threshold": _fraction("resample_threshold", resample_threshold),
-            "move_sweeps": _whole("move_sweeps", move_sweeps, *MOVE_SWEEPS_RANGE),
-            "shuffle_order": defaults.shuffle_order if shuffle_order is None else shuffle_order,
-            "linear_prior": _in_range("linear_prior", linear_prior, *LINEAR_PRIOR_RANGE),
-            "stop": NO_STOP if stop is None else stop,
-            "fit_threshold": _in_range("fit_threshold", fit_threshold, *FIT_THRESHOLD_RANGE),
-            "pair_limits": PairLimits() if pair_limits is None else pair_limits,
-            "no_preference": _in_range("no_preference", no_preference, 0.0, NO_PREFERENCE_MAX),
-            "predictive_z": _in_range("predictive_z", predictive_z, 0.0, PREDICTIVE_Z_MAX),
-            "order_bias": _in_range("order_bias", order_bias, 0.0, ORDER_BIAS_MAX),
-            "answers": _answers(answers, checked_mode),
-        }
-        for name in ("exclude_asked", "shuffle_order"):
-            if not isinstance(values[name], bool):
-                raise InvalidSetting(name, "true or false", values[name])
-        if not isinstance(values["stop"], StopRule):
-            raise InvalidSetting("stop", "a stopping rule", values["stop"])
-        for name, value in values.items():
-            object.__setattr__(self, name, value)
+    def __post_init__(self) -> None:
+        for name, declared in _declared():
+            object.__setattr__(self, name, declared.check(name, getattr(self, name), self))
         _check_acquisition_fits_model(self)
 
     @property
@@ -205,26 +434,38 @@ class LearnerSettings:
 
     def to_document(self) -> dict[str, Any]:
         """The settings a protocol file can hold, in the shape of its ``learning:`` section."""
-        document: dict[str, Any] = {
-            "mode": self.mode.value,
-            "model": self.model.value,
-            "acquisition": self.acquisition,
-            "beta": "infer" if self.beta is None else self.beta,
-            "beta_prior": list(self.beta_prior),
-            "equal_delta": self.equal_delta,
-            "exclude_asked": self.exclude_asked,
-            "prior_samples": self.prior_samples,
-            "linear_prior": self.linear_prior,
-            "stop": self.stop.to_document(),
-            "fit_threshold": self.fit_threshold,
-        }
-        # the checks of nopreference.py, listed when on (a protocol without them reads as before)
-        for name in ("no_preference", "predictive_z", "order_bias"):
-            if getattr(self, name):
-                document[name] = getattr(self, name)
-        if self.answers != "binary":
-            document["answers"] = self.answers
+        document: dict[str, Any] = {}
+        for name, declared in _declared():
+            value = getattr(self, name)
+            if declared.listed is Listed.NEVER:
+                continue
+            if declared.listed is Listed.WHEN_SET and value == declared.default:
+                continue
+            document[name] = _plain(value) if declared.write is None else declared.write(value)
         return document
+
+
+def _declared() -> Iterator[tuple[str, LearningKey]]:
+    for each in fields(LearnerSettings):
+        declared = each.metadata.get("key") or getattr(
+            vars(LearnerSettings).get(each.name), "declared", None
+        )
+        if declared is not None:
+            yield each.name, declared
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+def learning_keys() -> Iterator[tuple[str, LearningKey]]:
+    """The protocol's learning keys and their declarations, in the document's order (the key
+    reference's ranges and meanings)."""
+    return ((name, declared) for name, declared in _declared() if declared.protocol)
 
 
 def parse_learning(section: Section) -> LearnerSettings:
@@ -232,33 +473,13 @@ def parse_learning(section: Section) -> LearnerSettings:
 
     Each problem is a ProtocolError naming the file and ``learning.<key>``.
     """
-    mode = section.raw("mode", LearningMode.PREFEX.value)
-    acquisition = section.raw("acquisition", None)
-    beta_raw = section.raw("beta", "infer")
-    if beta_raw == "infer":
-        beta = None
-    elif isinstance(beta_raw, str):
-        raise section.error("beta", "expected a positive number or 'infer'", beta_raw)
-    else:
-        beta = beta_raw
-    values = {
-        "mode": mode,
-        "acquisition": acquisition,
-        "beta": beta,
-        "beta_prior": section.interval("beta_prior", [0.5, 20.0]),
-        "equal_delta": section.raw("equal_delta", 0.1),
-        "exclude_asked": section.raw("exclude_asked", None),
-        "prior_samples": section.raw("prior_samples", 20000),
-        "model": section.raw("model", LearningModel.AUTO.value),
-        "linear_prior": section.raw("linear_prior", 0.5),
-        "fit_threshold": section.raw("fit_threshold", MISFIT_BAYES_FACTOR),
-        "no_preference": section.raw("no_preference", 0.0),
-        "predictive_z": section.raw("predictive_z", 0.0),
-        "order_bias": section.raw("order_bias", 0.0),
-        "answers": section.raw("answers", "binary"),
-    }
+    values: dict[str, Any] = {}
     try:
-        values["stop"] = _parse_stop(section)
+        for name, declared in learning_keys():
+            if declared.read is not None:
+                values[name] = declared.read(section, name)
+            else:
+                values[name] = section.raw(name, _plain(declared.default))
         section.finish()
         return LearnerSettings(**values)
     except InvalidSetting as exc:
@@ -275,57 +496,13 @@ def _parse_stop(section: Section) -> StopRule:
     if not isinstance(value, dict):
         raise InvalidSetting("stop", "none, auto, or a mapping of " + ", ".join(STOP_KEYS), value)
     rule = section.section("stop")
-    fields = {key: rule.raw(key, None) for key in STOP_KEYS}
+    given = {name: rule.raw(name, None) for name in STOP_KEYS}
     rule.finish()
-    if fields["p_best"] is None and fields["expected_regret"] is None:
+    if given["p_best"] is None and given["expected_regret"] is None:
         raise InvalidSetting("stop", "a p_best or an expected_regret threshold", value)
-    if fields["min_comparisons"] is None:
-        fields["min_comparisons"] = 1
-    return StopRule(**fields)
-
-
-# -- checks: one per kind of value, each raising InvalidSetting(name, expected, got) -----------
-
-
-def _mode(value: object) -> LearningMode:
-    if isinstance(value, LearningMode):
-        return value
-    try:
-        return LearningMode(str(value)) if isinstance(value, str) else LearningMode("")
-    except ValueError:
-        raise InvalidSetting("mode", "one of " + ", ".join(LEARNING_MODES), value) from None
-
-
-def _answers(value: object, mode: LearningMode) -> str:
-    if value not in ANSWER_KINDS:
-        raise InvalidSetting("answers", "binary or graded", value)
-    if value == "graded" and mode is LearningMode.APREL:
-        raise InvalidSetting("answers", "binary in aprel mode", value)
-    return str(value)
-
-
-def _acquisition(value: object) -> str:
-    try:
-        return check_schedule(value)  # type: ignore[arg-type]  # checked there
-    except UsageError:
-        expected = "one of " + ", ".join(ACQUISITION_NAMES) + f", auto, or {SCHEDULE_STAGES}"
-        raise InvalidSetting("acquisition", expected, value) from None
-
-
-def _number(name: str, value: object, expected: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InvalidSetting(name, expected, value)
-    return float(value)
-
-
-def _model(value: object, mode: LearningMode) -> LearningModel:
-    try:
-        model = LearningModel(value) if isinstance(value, str) else LearningModel("")
-    except ValueError:
-        raise InvalidSetting("model", "one of " + ", ".join(LEARNING_MODELS), value) from None
-    if mode is LearningMode.APREL and model not in (LearningModel.LINEAR, LearningModel.AUTO):
-        raise InvalidSetting("model", "linear or auto in aprel mode (APReL is linear)", model.value)
-    return model
+    if given["min_comparisons"] is None:
+        given["min_comparisons"] = 1
+    return StopRule(**given)
 
 
 def _check_acquisition_fits_model(settings: LearnerSettings) -> None:
@@ -342,48 +519,3 @@ def _check_acquisition_fits_model(settings: LearnerSettings) -> None:
             f"({', '.join(sorted(needs_w))} needs the linear model's weights)",
             settings.acquisition,
         )
-
-
-def _beta(value: object) -> float | None:
-    if value is None:
-        return None
-    beta = _number("beta", value, "a positive number")
-    if beta <= 0:
-        raise InvalidSetting("beta", "a positive number", value)
-    if beta > BETA_MAX:
-        raise InvalidSetting("beta", f"a number <= {BETA_MAX:g}", value)
-    return beta
-
-
-def _beta_prior(value: object) -> tuple[float, float]:
-    low_bound, high_bound = BETA_PRIOR_RANGE
-    expected = f"[min, max] with {low_bound:g} <= min <= max <= {high_bound:g}"
-    if not isinstance(value, list | tuple) or len(value) != 2:
-        raise InvalidSetting("beta_prior", expected, value)
-    low, high = (_number("beta_prior", v, expected) for v in value)
-    if not low_bound <= low <= high <= high_bound:
-        raise InvalidSetting("beta_prior", expected, [low, high])
-    return low, high
-
-
-def _in_range(name: str, value: object, low: float, high: float) -> float:
-    expected = f"a number in [{low:g}, {high:g}]"
-    number = _number(name, value, expected)
-    if not low <= number <= high:
-        raise InvalidSetting(name, expected, value)
-    return number
-
-
-def _fraction(name: str, value: object) -> float:
-    number = _number(name, value, "a number in (0, 1]")
-    if not 0 < number <= 1:
-        raise InvalidSetting(name, "a number in (0, 1]", value)
-    return number
-
-
-def _whole(name: str, value: object, minimum: int, maximum: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise InvalidSetting(name, f"a whole number >= {minimum}", value)
-    if maximum is not None and value > maximum:
-        raise InvalidSetting(name, f"a whole number <= {maximum:,}", value)
-    return value

@@ -279,8 +279,8 @@ def test_inspect_numbers_segments_from_1_and_says_how_to_resume(
 def test_nothing_to_resume_names_the_segments_as_the_file_was_named(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from prefex_cli.session.resume import prepare_resume
     from prefex_cli.session.options import SessionOptions
+    from prefex_cli.session.resume import prepare_resume
 
     first = _segment(tmp_path / "s.mcap", 0, range(1, 3))
     _segment(tmp_path / "s-2.mcap", 1, range(3, 4), resumed_from=first, ended=True)

@@ -42,6 +42,7 @@ nav:
       - What survives damage and full disks: robustness.md
   - Reference:
       - CLI: reference/cli.md
+      - Session options: reference/session-options.md
       - Protocol keys: reference/protocol-keys.md
   - The learner:
       - How the learner works: learner.md

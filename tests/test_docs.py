@@ -44,7 +44,7 @@ def test_the_key_reference_lists_every_range() -> None:
 
 
 def test_every_figure_on_the_evaluation_page_is_in_a_result_file() -> None:
-    known = {number for _, result in load_results() for number in numbers_in(result)}
+    known = {n.lstrip("-") for _, result in load_results() for n in numbers_in(result)}
     text = page("evaluation.md")
     shown = re.findall(r"(?<![\w.])\d+(?:[.,]\d+)*(?![\w])", text)
     missing = sorted({number for number in shown if number not in known})

@@ -27,13 +27,13 @@ GROUND = {
     "printable",
 }
 LEARNING = GROUND | {"learning"}
-DOMAIN = LEARNING | {"profiles", "power", "batch", "batch_export", "protocol", "protocol_ranges"}
+DOMAIN = LEARNING | {"profiles", "power", "batch", "batch_export", "protocol"}
 ALLOWED: dict[str, set[str]] = {
     **{room: GROUND for room in GROUND},
     "learning": GROUND,
     **{
         room: DOMAIN
-        for room in ("profiles", "power", "batch", "batch_export", "protocol", "protocol_ranges")
+        for room in ("profiles", "power", "batch", "batch_export", "protocol")
     },
     "exo": DOMAIN - {"learning"},
     "participants": DOMAIN - {"learning"},

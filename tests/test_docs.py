@@ -14,7 +14,7 @@ import yaml
 from bench.results import load_results, numbers_in
 from prefex_cli.learning.schedule import FIXED_BETA_SCHEDULE, AcquisitionSchedule
 from prefex_cli.protocol import load_protocol
-from prefex_cli.protocol_ranges import FEATURE_BOUNDS, RANGES, STUDY_DAY_H
+from prefex_cli.protocol.ranges import FEATURE_BOUNDS, RANGES, STUDY_DAY_H
 
 REPO = Path(__file__).resolve().parents[1]
 DOCS = REPO / "docs"

@@ -2,8 +2,8 @@
 
 ``RANGES`` bounds each number of a protocol file outside its ``learning`` section (that section
 is the learning core's, learning/settings.py), ``FEATURE_BOUNDS`` what a feature may be in
-``features.ranges`` and in every profile of the file. The README's protocol section lists the
-same ranges (a test holds them equal). Then the values against each other: the lobes of every
+``features.ranges`` and in every profile of the file. docs/reference/protocol-keys.md lists the
+same ranges (generated from them). Then the values against each other: the lobes of every
 grid profile must not overlap, a trial must hold the assistance ramps, a study day must hold
 familiarization and every comparison, a fixed profile must be one the learner could draw, and a
 validation perturbation must stay within 0-100 %GC. Each check raises a ProtocolError naming
@@ -13,15 +13,12 @@ the file and key.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING
 
-from .errors import ProtocolError
-from .profiles import DEVICE_MAX_TORQUE_NM, PERTURBATION_GROUPS, FeatureSpace, LobeShape
-from .records.features import FEATURE_NAMES
-from .yaml_section import Bound, Section
-
-if TYPE_CHECKING:
-    from .protocol import ProtocolSpec, SafetySpec, TimingSpec, ValidationSpec
+from ..errors import ProtocolError
+from ..profiles import DEVICE_MAX_TORQUE_NM, PERTURBATION_GROUPS, FeatureSpace, LobeShape
+from ..records.features import FEATURE_NAMES
+from ..yaml_section import Bound, Section
+from .spec import ProtocolSpec, SafetySpec, TimingSpec, ValidationSpec
 
 #: Every number of a protocol file outside the ``learning`` section, by key path, and the range
 #: it must lie in: what a study on a treadmill can use, not what the code could survive.

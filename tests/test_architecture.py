@@ -31,10 +31,7 @@ DOMAIN = LEARNING | {"profiles", "power", "batch", "batch_export", "protocol"}
 ALLOWED: dict[str, set[str]] = {
     **{room: GROUND for room in GROUND},
     "learning": GROUND,
-    **{
-        room: DOMAIN
-        for room in ("profiles", "power", "batch", "batch_export", "protocol")
-    },
+    **{room: DOMAIN for room in ("profiles", "power", "batch", "batch_export", "protocol")},
     "exo": DOMAIN - {"learning"},
     "participants": DOMAIN - {"learning"},
     "log": DOMAIN - {"learning"},

@@ -46,14 +46,17 @@ def test_curve_is_continuous_bounded_and_peaks_at_peak_times(
     phase = np.linspace(-100.0, 200.0, 30001)  # 0.01 %GC steps over three cycles
     torque = profile.torque_nm(phase, shape)
     ext, flex = profile["extension_peak_torque"], profile["flexion_peak_torque"]
-    # continuous: with a C1 smoothstep the largest slope is 1.5 * peak / (shortest knot span)
+    # continuous: a lobe's smoothstep is steepest at 1.5 (C1) or 1.875 (C2) * peak / its knot
+    # span; where the extension lobe's fall overlaps the flexion lobe's rise (the hypothesis
+    # profiles need not keep a protocol's no-overlap rule), both slopes add up. A step of the
+    # torque would be a whole peak in one 0.01 %GC sample, far above this bound.
     shortest = min(
         profile["extension_rise_time"],
         profile["flexion_rise_time"],
         shape.extension_fall_pct,
         shape.flexion_fall_pct,
     )
-    max_step = 1.875 * max(ext, flex) / shortest * 0.01
+    max_step = 1.875 * (ext + flex) / shortest * 0.01
     assert np.max(np.abs(np.diff(torque))) <= max_step + 1e-9
     assert torque.min() >= -ext - 1e-12 and torque.max() <= flex + 1e-12
     peaks = profile.torque_nm(

@@ -162,6 +162,13 @@ def nested(
     return difference(written, documented, f"{where}.{field}")
 
 
+def undeclared(schema: dict[str, Any], written: set[str]) -> set[str]:
+    """The fields ``written`` that ``schema`` neither declares nor names in its description
+    (fields that may be null are described there: Foxglove reads one type per property)."""
+    named_in_text = set(re.findall(r"[a-z_][a-z0-9_]*", schema.get("description", "")))
+    return written - properties(schema) - named_in_text
+
+
 # -- the session file ---------------------------------------------------------------------------
 
 
@@ -199,6 +206,31 @@ def test_every_declared_metadata_property_is_a_field_the_record_writes() -> None
     """The schema declares nothing the writer does not write."""
     written = record_fields(SessionMetadata) | METADATA_EXTRA
     assert sorted(properties(METADATA_SCHEMA) - written) == []
+
+
+def test_every_field_written_is_in_its_channel_schema() -> None:
+    """Each field a record writes is declared in its channel's schema or named in its text."""
+    metadata = METADATA_SCHEMA["properties"]
+    learning = LEARNING_SCHEMA["properties"]
+    every_data_field = set().union(*(record_fields(cls) for cls in EVENT_DATA.values()))
+    places = {
+        "metadata": (METADATA_SCHEMA, record_fields(SessionMetadata) | METADATA_EXTRA),
+        "metadata.seeds": (metadata["seeds"], record_fields(Seeds)),
+        "metadata.exo": (metadata["exo"], record_fields(ExoRecord)),
+        "metadata.participant": (metadata["participant"], record_fields(ParticipantRecord)),
+        "metadata.segment": (metadata["segment"], record_fields(SegmentRecord)),
+        "event": (EVENT_SCHEMA, {"kind", "data", "device_time_s"}),
+        "event.data": (EVENT_SCHEMA["properties"]["data"], every_data_field),
+        "learning": (LEARNING_SCHEMA, record_fields(LearningRecord)),
+        "learning.stop": (learning["stop"], record_fields(StopRecord)),
+        "learning.top_profiles": (learning["top_profiles"]["items"], record_fields(TopProfile)),
+    }
+    gaps = [
+        f"{where}: {name} written, not in the schema"
+        for where, (schema, written) in places.items()
+        for name in sorted(undeclared(schema, written))
+    ]
+    assert not gaps, "\n".join(gaps)
 
 
 def test_event_message_fields_match_the_schema() -> None:

@@ -263,7 +263,7 @@ _EVENT_DATA = {
     "type": "object",
     "description": "Details; the keys depend on the kind (docs/session-format.md). Keys that "
     "may be null (profile_id, chosen_id, preferred_id, preferred_chosen, "
-    "p_best_preferred, sign, and session_end's weights_mean: feature name -> mean weight, "
+    "p_best_preferred, and session_end's weights_mean: feature name -> mean weight, "
     "null in a validation file) are not declared here.",
     "properties": {
         "phase": _string("familiarization, trial_a, gap, trial_b, answer or rest"),
@@ -279,6 +279,7 @@ _EVENT_DATA = {
         "message": _string("the error"),
         "index": _integer("validation comparison index"),
         "group": _string("perturbed feature group"),
+        "sign": _integer("direction of the perturbation, +1 or -1"),
         "perturbed_id": _integer("profile id of the perturbed profile"),
         "order": _string("preferred_first or perturbed_first"),
         "completed": {"type": "boolean", "description": "the session ran to its end"},
@@ -291,6 +292,15 @@ _EVENT_DATA = {
         "lsl_minus_session_s": _number("LSL time minus session time, s (lsl_clock)"),
         "uncertainty_s": _number("bound on the error of lsl_minus_session_s, s (lsl_clock)"),
         "session_file": _string("the session file's name (lsl_clock)"),
+        "outcome": _string("completed, repeat or link_lost (phase_end)"),
+        "down_s": _number("how long the link was down, s (link_restored)"),
+        "link_event": _string("the network client's report: connected, lost, ... (device_link)"),
+        "markers": _free("name, source_id of the marker stream (lsl_clock)"),
+        "telemetry": _free("name, source_id of the telemetry stream (lsl_clock)"),
+        "validation": _free(
+            "group -> [the preferred profile chosen: true, false, or null for equal] "
+            "(a validation file's session_end)"
+        ),
     },
 }
 
@@ -311,11 +321,12 @@ EVENT_SCHEMA = _object(
 
 LEARNING_SCHEMA = _object(
     "prefex.Learning",
-    "The belief after an answer (session files only). Also: samples, belief samples of w "
-    "(<= 200 rows of 6 numbers); next_pair, the next pair asked ([i, j], null after the last "
-    "comparison); fit, the fit check (misfit, model, bayes_factor, threshold, p_linear, "
-    "message; null in aprel mode); family_probabilities, ideal_mean, importance_mean (null "
-    "with the linear model alone).",
+    "The belief after an answer (session files only); a field that is unknown is left out. "
+    "Also: samples, belief samples of w (<= 200 rows of 6 numbers); next_pair, the next pair "
+    "asked ([i, j], left out after the last comparison); fit, the fit check (misfit, model, "
+    "bayes_factor, threshold, p_linear, message, and when turned on no_preference, "
+    "predictive_z, order_bias; left out in aprel mode); family_probabilities, ideal_mean, "
+    "importance_mean (left out with the linear model alone).",
     {
         "comparison": _integer("1-based comparison number"),
         "pair": _PAIR,
@@ -328,6 +339,18 @@ LEARNING_SCHEMA = _object(
         "preferred_id": _integer("profile id of the preferred profile"),
         "p_best": _array("number", "P(profile i is the best), one per batch profile"),
         "beta_estimate": _number("rationality estimate"),
+        "beta_median": _number("posterior median of beta"),
+        "beta_inferred": {"type": "boolean", "description": "beta is inferred"},
+        "beta_samples": _array("number", "beta of each belief sample (beta inferred only)"),
+        "acceptance": _number("the last Metropolis-Hastings acceptance rate"),
+        "top_profiles": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "properties": {"id": _integer("profile id"), "p_best": _number("P(best)")},
+            },
+            "description": "the five profiles of highest P(best), highest first",
+        },
         "ess": _number("effective sample size of the belief samples"),
         "compute_ms": _number("time to update the belief and choose the next pair, ms"),
         "model": _string("the reward model in use: linear, ideal or average"),
@@ -355,7 +378,9 @@ METADATA_SCHEMA = _object(
     "prefex.Metadata",
     "What the session is: protocol, batch, seeds, software, subject, device (one message, "
     "first in the file). Also: protocol_source (path or null), validation (null, or "
-    "{source_session, preferred_id, preferred_profile} in a validation file).",
+    "{source_session, preferred_id, preferred_profile, session_id, segments, answered, "
+    "planned, incomplete_allowed} in a validation file), created_utc_first (null: the first "
+    "segment's creation time in files of an older prefex).",
     {
         "format_version": _integer("session file format version"),
         "kind": {"type": "string", "enum": ["session", "validation"]},
@@ -367,12 +392,17 @@ METADATA_SCHEMA = _object(
         "batch": {"type": "array", "items": _PROFILE, "description": "the batch profiles"},
         "profiles": _free("profile id -> {<six features>, label} for profiles outside the batch"),
         "seeds": _free("batch, learner, participant, walker, validation"),
-        "exo": _free("kind (sim or tcp), address, device"),
-        "participant": _free("kind, beta, weights, seed"),
+        "exo": _free("kind (sim, tcp or plugin), address, device, key_file"),
+        "participant": _free("kind, seed, beta, given_weights, weights, ideal"),
         "learner": _free("schedule: the acquisition schedule the queries used, auto resolved"),
         "clock": {"type": "string", "enum": ["virtual", "real"]},
         "origin_ns": _integer("host time at session time 0, ns"),
-        "segment": _free("index, resumed_from, replayed_answers"),
+        "segment": _free("index, resumed_from, replayed_answers, session_id, previous_end_ns"),
+        "familiarize": {
+            "type": "boolean",
+            "description": "the session was asked to start with the familiarization walk",
+        },
+        "options": _free("the session options recorded by name (absent when there are none)"),
     },
     required=("format_version", "kind", "subject"),
 )

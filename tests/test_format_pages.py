@@ -28,6 +28,7 @@ from prefex_cli.log.channels import (
     TELEMETRY_LEG_FIELDS,
     TELEMETRY_SAMPLE_SCHEMA,
 )
+from prefex_cli.log.writer import metadata_record
 from prefex_cli.records.events import EVENT_DATA, EventKind
 from prefex_cli.records.fields import EXTRA
 from prefex_cli.records.session import (
@@ -38,6 +39,7 @@ from prefex_cli.records.session import (
     ProfileRecord,
     Seeds,
     SegmentRecord,
+    SessionKind,
     SessionMetadata,
     StopRecord,
     TopProfile,
@@ -179,6 +181,17 @@ def test_the_topic_table_lists_every_channel_with_its_schema() -> None:
     assert sorted(written - documented) == [] and sorted(documented - written) == []
     order = [spans(row[0])[0] for row in rows]
     assert order == [channel.topic for channel in CHANNELS], "section 7 numbers them in order"
+
+
+def test_the_mcap_metadata_record_lists_its_values() -> None:
+    layout = section(SESSION_PAGE, "1. Layout")
+    pattern = r"Metadata record\*\* named `prefex` with string values (.*?) \("
+    sentence = re.search(pattern, layout, re.S)
+    assert sentence is not None
+    documented = named(sentence.group(1))
+    written = set(metadata_record(SessionMetadata(SessionKind.SESSION, "S1")))
+    gaps = difference(written, documented, "the prefex Metadata record")
+    assert not gaps, "\n".join(gaps)
 
 
 def test_metadata_fields_match_the_schema_and_the_record() -> None:

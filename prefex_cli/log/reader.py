@@ -14,9 +14,7 @@ chained by log/chain.py and joined by log/join.py.
 
 from __future__ import annotations
 
-import gc
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from collections.abc import Iterable
 from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -112,11 +110,10 @@ def session_from_scan(scan: FileScan) -> SessionData:
 
     records = records_from_scan(scan)
     telemetry_columns, mocap_columns = TelemetryColumns(), MocapColumns()
-    with _collector_paused():
-        _decode_blocks(scan, TELEMETRY_BLOCK_TOPIC, telemetry_columns)
-        _decode_blocks(scan, MOCAP_BLOCK_TOPIC, mocap_columns)
-        telemetry, telemetry_ns = telemetry_columns.finish()
-        mocap, mocap_ns = mocap_columns.finish()
+    _decode_blocks(scan, TELEMETRY_BLOCK_TOPIC, telemetry_columns)
+    _decode_blocks(scan, MOCAP_BLOCK_TOPIC, mocap_columns)
+    telemetry, telemetry_ns = telemetry_columns.finish()
+    mocap, mocap_ns = mocap_columns.finish()
     return SessionData(
         **{f.name: getattr(records, f.name) for f in fields(records)},
         telemetry=telemetry,
@@ -124,19 +121,6 @@ def session_from_scan(scan: FileScan) -> SessionData:
         telemetry_log_time_ns=telemetry_ns,
         mocap_log_time_ns=mocap_ns,
     )
-
-
-@contextmanager
-def _collector_paused() -> Iterator[None]:
-    """Pause the cyclic garbage collector while millions of numbers are decoded: its passes
-    over the growing column lists cost about 15 % of a read and there are no cycles to find."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def session_metadata(scan: FileScan) -> SessionMetadata:

@@ -10,14 +10,10 @@ format, corrupt) becomes one line in ``problems`` naming the file, and the other
 still analyzed; a truncated file (the writer crashed) is analyzed as far as it is complete,
 with a warning. The outputs are written when at least one subject could be analyzed.
 
-Subjects and then figures are processed in process pools (``workers``, default: the CPU count
-up to 4; 1 runs everything in this process), one subject's telemetry in memory per worker.
-While the first pool reads the sessions this process loads the drawing code (matplotlib) and
-forks the figures' pool after that, so no worker loads it again and none of the reading waits
-for it. It then reads every subject's records alone (no telemetry: milliseconds) and sends the
-figures drawn from them alone to that pool (render/plan.py ``draw_ahead``), so they are drawn
-while the telemetry is still being read; each is kept only if the full analysis gives the same
-records.
+Subjects and then figures are processed in one process pool (``workers``, default: the CPU
+count up to 4; 1 runs everything in this process), one subject's telemetry in memory per
+worker. The drawing code (matplotlib) is loaded before the pool is forked, so its workers
+inherit it.
 """
 
 from __future__ import annotations
@@ -41,15 +37,7 @@ from .inputs import (
     group_files,
     identify,
 )
-from .render.plan import (
-    DrawnAhead,
-    FigureJob,
-    discard,
-    draw_ahead,
-    figure_jobs,
-    render_figures,
-    warm_up,
-)
+from .render.plan import figure_jobs
 from .render.report import build_report, render_html, render_markdown
 from .render.tables import build_tables, write_tables
 from .subject import SubjectMetrics
@@ -145,65 +133,45 @@ def _analyze_paths(
     ]
     tracker.total = len(files) + len(groups) + 2 * len(groups) + 5 + 1
     with ExitStack() as stack:
-        readers = _executor(stack, workers, len(groups))
-        painters, outcomes, ahead = _analyze(
-            groups, recordings, readers, stack, workers, tracker, out_dir / "figures"
-        )
+        pool = _executor(stack, workers, len(groups))
+        outcomes = _analyze(groups, recordings, pool, tracker)
         subjects = [o.metrics for o in outcomes if o.metrics is not None]
         problems += [p for o in outcomes for p in o.problems]
         warnings += [w for o in outcomes for w in o.warnings]
         analyzed = tuple(f for o in outcomes for f in o.files)
         if not subjects:
-            discard(ahead.values())
             tracker.finish("nothing to analyze")
             return AnalysisResult(out_dir, (), analyzed, _lines(problems), tuple(warnings))
         tracker.total = tracker.done + len(figure_jobs(subjects)) + 1
-        result = _write_outputs(
-            subjects, out_dir, analyzed, problems, warnings, painters, tracker, ahead
-        )
+        result = _write_outputs(subjects, out_dir, analyzed, problems, warnings, pool, tracker)
     tracker.finish("report written")
     return result
 
 
 def _analyze(
-    groups: dict[str, SubjectFiles],
+    groups: Mapping[str, SubjectFiles],
     recordings: tuple[Mapping[str, Path], Mapping[str, Path], XdfOptions | None],
-    readers: Executor | None,
-    stack: ExitStack,
-    workers: int | None,
+    pool: Executor | None,
     tracker: _Tracker,
-    figures_dir: Path,
-) -> tuple[Executor | None, list[SubjectOutcome], dict[FigureJob, DrawnAhead]]:
-    """Each subject's outcome, read in ``readers`` if given. Meanwhile this process loads the
-    drawing code, forks the figures' pool (its workers inherit it) and sends it the figures of
-    the records alone (render/plan.py): they are drawn while the telemetry is read."""
+) -> list[SubjectOutcome]:
+    """Each subject's outcome, read in ``pool`` if given, in the subjects' order."""
     mvnx, xdf, options = recordings
     jobs = [
         (files, (_path(mvnx, s), _path(xdf, s), options if s in xdf else None))
         for s, files in groups.items()
     ]
-    if readers is None:
-        outcomes = []
-        for files, recording in jobs:
-            outcomes.append(analyze_subject_files(files, *recording))
-            tracker.step(f"analyzed {files.subject}")
-        return None, outcomes, {}
-    futures = [
-        readers.submit(analyze_subject_files, files, *recording) for files, recording in jobs
-    ]
-    warm_up()  # matplotlib loads here while the workers read, not in every figure worker
-    painters = _executor(stack, workers, len(groups))
-    early = [analyze_subject_files(files, None, telemetry=False).metrics for files, _ in jobs]
-    known = [metrics for metrics in early if metrics is not None]
-    ahead = {}
-    if painters is not None and known:
-        figures_dir.mkdir(parents=True, exist_ok=True)
-        ahead = draw_ahead(known, group_metrics(known), figures_dir, painters)
+    if pool is None:
+        futures = None
+    else:
+        futures = [pool.submit(analyze_subject_files, f, *recording) for f, recording in jobs]
     outcomes = []
-    for (files, _), future in zip(jobs, futures, strict=True):
-        outcomes.append(future.result())
+    for index, (files, recording) in enumerate(jobs):
+        if futures is None:
+            outcomes.append(analyze_subject_files(files, *recording))
+        else:
+            outcomes.append(futures[index].result())
         tracker.step(f"analyzed {files.subject}")
-    return painters, outcomes, ahead
+    return outcomes
 
 
 def _write_outputs(
@@ -214,8 +182,9 @@ def _write_outputs(
     warnings: list[str],
     executor: Executor | None,
     tracker: _Tracker,
-    ahead: dict[FigureJob, DrawnAhead],
 ) -> AnalysisResult:
+    from .render.figures import render_figures  # matplotlib: only when a report is drawn
+
     out_dir.mkdir(parents=True, exist_ok=True)
     group = group_metrics(subjects)
     figures, failed = render_figures(
@@ -224,7 +193,6 @@ def _write_outputs(
         out_dir / "figures",
         lambda label: tracker.step(f"drew {label}"),
         executor,
-        ahead,
     )
     warnings = [*warnings, *failed]
     tables = write_tables(build_tables(subjects, group), out_dir / "tables")
@@ -259,6 +227,8 @@ def _executor(stack: ExitStack, workers: int | None, tasks: int) -> Executor | N
     count = workers if workers is not None else min(MAX_WORKERS, os.cpu_count() or 1)
     if count <= 1 or tasks == 0:
         return None
+    from .render import figures  # noqa: F401  (matplotlib, loaded once: the workers inherit it)
+
     methods = multiprocessing.get_all_start_methods()
     # fork starts a worker in milliseconds (spawn re-imports numpy and matplotlib)
     context = multiprocessing.get_context("fork" if "fork" in methods else None)

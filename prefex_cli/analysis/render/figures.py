@@ -1,12 +1,13 @@
-"""Drawing one planned figure job (plan.py): the figure functions of each kind, called by kind.
-
-Loaded only in the process that draws (plan.draw_job): importing it loads matplotlib.
+"""Drawing the planned figure jobs (plan.py), here or in a process pool: the figure functions of
+each kind, called by kind. Importing it loads matplotlib (about 0.3 s): the pipeline imports
+it before it forks its pool, whose workers inherit it.
 """
 
 from __future__ import annotations
 
 import errno
 from collections.abc import Sequence
+from concurrent.futures import Executor
 from pathlib import Path
 
 from ..group import GroupMetrics
@@ -15,7 +16,15 @@ from .gait_figures import power_ratio_figure, preferred_figure
 from .kinematic_figures import stance_swing_figure, synergy_figure
 from .learning_figures import final_features_figure, weights_figure
 from .pair_figures import PairsCanvas
-from .plan import PER_SUBJECT_KINDS, FigureFile, FigureJob, source_names
+from .plan import (
+    PER_SUBJECT_KINDS,
+    FigureFile,
+    FigureJob,
+    FigureStep,
+    figure_jobs,
+    source_names,
+    subjects_for,
+)
 from .profile_figures import ProfilesCanvas
 from .style import styled
 
@@ -24,6 +33,36 @@ from .style import styled
 _CANNOT_WRITE = frozenset(
     {errno.ENOSPC, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EDQUOT, errno.EIO}
 )
+
+
+def render_figures(
+    subjects: Sequence[SubjectMetrics],
+    group: GroupMetrics,
+    directory: Path,
+    step: FigureStep | None = None,
+    executor: Executor | None = None,
+) -> tuple[list[FigureFile], list[str]]:
+    """Draw every figure into ``directory`` (in ``executor`` if given), in report order;
+    ``step(label)`` is called as each job is done. Returns the figures and the problems."""
+    jobs = figure_jobs(subjects)
+    if executor is None:
+        results = []
+        for job in jobs:
+            results.append(draw(job, subjects_for(job, subjects), group, directory))
+            if step is not None:
+                step(job.label)
+    else:
+        futures = [
+            executor.submit(draw, job, subjects_for(job, subjects), group, directory)
+            for job in jobs
+        ]
+        results = []
+        for job, future in zip(jobs, futures, strict=True):
+            results.append(future.result())
+            if step is not None:
+                step(job.label)
+    figures = [figure for drawn, _ in results for figure in drawn]
+    return figures, [error for _, error in results if error is not None]
 
 
 def draw(

@@ -1,4 +1,4 @@
-"""Which report figures to draw, and drawing them here or in a process pool, without matplotlib.
+"""Which report figures to draw, as jobs a process pool can draw in parallel; no matplotlib.
 
 The figures are the paper's (Fig. 2C, 3 to 9), in its order. Figures without data (no motion
 capture: no synergies; no known foot-off: no stance/swing) are left out, and the report says
@@ -6,26 +6,16 @@ so. Fig. 2C and Fig. 6 are drawn once per subject with comparisons, ``PER_SUBJEC
 subjects to a job on one reused figure. Each job is one :class:`FigureJob`, so an executor (a
 process pool) draws them in parallel, and a job is sent only the subjects it draws.
 
-This module plans and dispatches; figures.py draws. matplotlib (0.3 s to import) is not
-loaded with this module: the pipeline (pipeline.py) loads it with :func:`warm_up` while a
-process pool reads the sessions, then forks the figures' pool, whose workers inherit it.
-
-Figures of ``RECORD_KINDS`` read nothing of a subject but its learning records (``record_view``
-says what exactly), so the pipeline draws them ahead (:func:`draw_ahead`) from a read of the
-records alone while the pool still reads the telemetry. ``render_figures`` keeps a figure
-drawn ahead only when the full analysis gives its subjects the same record view, and draws it
-again otherwise; the files of a figure it does not keep are removed.
+This module plans; figures.py draws (and dispatches the jobs to the pool). matplotlib (0.3 s
+to import) is not loaded with this module.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import Executor, Future
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..group import GroupMetrics
-from ..provenance import PARTICIPANT
 from ..subject import SubjectMetrics
 
 FigureStep = Callable[[str], None]
@@ -33,8 +23,6 @@ FigureStep = Callable[[str], None]
 #: Fig. 2C or Fig. 6 of this many subjects is one job (one reused figure).
 PER_SUBJECT_JOB = 4
 PER_SUBJECT_KINDS = ("profiles", "pairs")
-#: The figures drawn from the learning records alone (no telemetry, no motion capture).
-RECORD_KINDS = frozenset({"profiles", "features", "weights", "pairs"})
 
 
 @dataclass(frozen=True)
@@ -88,120 +76,6 @@ def _per_subject(
         stem = tuple(stems[start : start + PER_SUBJECT_JOB])
         jobs.append(FigureJob(kind, f"{what} {names}", chunk, stem))
     return jobs
-
-
-def warm_up() -> None:
-    """Load the drawing code (matplotlib) in this process."""
-    from . import figures  # noqa: F401  (the import is the work)
-
-
-def draw_job(
-    job: FigureJob, subjects: Sequence[SubjectMetrics], group: GroupMetrics, directory: Path
-) -> tuple[list[FigureFile], str | None]:
-    """figures.draw, loaded in the process that draws (a pool worker, or this one)."""
-    from .figures import draw
-
-    return draw(job, subjects, group, directory)
-
-
-Drawn = tuple[list[FigureFile], str | None]  # a job's figures, and what went wrong
-
-
-@dataclass(frozen=True)
-class DrawnAhead:
-    """A figure job sent ahead to a pool, and the record views of the subjects it draws."""
-
-    future: Future[Drawn]
-    views: tuple[tuple[object, ...], ...]
-
-
-def record_view(s: SubjectMetrics) -> tuple[object, ...]:
-    """Everything a figure of RECORD_KINDS reads of a subject: equal views, equal figures."""
-    return (
-        s.subject,
-        s.session_file,
-        s.segments,
-        s.validation_files,
-        s.protocol,
-        s.profiles,
-        s.preferred_id,
-        s.final_features,
-        PARTICIPANT in s.provenance.simulated_sides(),  # their captions' simulated note
-        tuple(
-            (c.comparison, c.pair, c.answer, c.chosen_id, c.weights_after, c.preferred_after)
-            for c in s.comparisons
-        ),
-    )
-
-
-def draw_ahead(
-    subjects: Sequence[SubjectMetrics], group: GroupMetrics, directory: Path, executor: Executor
-) -> dict[FigureJob, DrawnAhead]:
-    """Send the RECORD_KINDS jobs of ``subjects`` (analyzed from their records alone) to
-    ``executor``, in report order."""
-    ahead = {}
-    for job in figure_jobs(subjects):
-        if job.kind in RECORD_KINDS:
-            mine = subjects_for(job, subjects)
-            ahead[job] = DrawnAhead(
-                executor.submit(draw_job, job, mine, group, directory),
-                tuple(record_view(s) for s in mine),
-            )
-    return ahead
-
-
-def render_figures(
-    subjects: Sequence[SubjectMetrics],
-    group: GroupMetrics,
-    directory: Path,
-    step: FigureStep | None = None,
-    executor: Executor | None = None,
-    ahead: Mapping[FigureJob, DrawnAhead] | None = None,
-) -> tuple[list[FigureFile], list[str]]:
-    """Draw every figure into ``directory`` (in ``executor`` if given), in report order,
-    keeping those drawn ahead whose subjects' record views are unchanged; ``step(label)`` is
-    called as each job is done. Returns the figures and the problems."""
-    ahead = ahead or {}
-    jobs = figure_jobs(subjects)
-    kept = {
-        job: ahead[job].future
-        for job in jobs
-        if job in ahead
-        and ahead[job].views == tuple(record_view(s) for s in subjects_for(job, subjects))
-    }
-    # those drawn ahead and not kept finish and lose their files before any is drawn again
-    # (the group figures among RECORD_KINDS read no group statistics: the views cover them)
-    discard([early for job, early in ahead.items() if job not in kept])
-    results: list[Drawn] = []
-    if executor is None:
-        for job in jobs:
-            mine = subjects_for(job, subjects)
-            results.append(
-                kept[job].result() if job in kept else draw_job(job, mine, group, directory)
-            )
-            if step is not None:
-                step(job.label)
-    else:
-        futures = {
-            job: kept.get(job)
-            or executor.submit(draw_job, job, subjects_for(job, subjects), group, directory)
-            for job in jobs
-        }
-        for job in jobs:
-            results.append(futures[job].result())
-            if step is not None:
-                step(job.label)
-    figures = [figure for drawn, _ in results for figure in drawn]
-    return figures, [error for _, error in results if error is not None]
-
-
-def discard(ahead: Iterable[DrawnAhead]) -> None:
-    """Wait for figures drawn ahead and remove their files (the report does not have them)."""
-    for early in ahead:
-        drawn, _ = early.future.result()
-        for figure in drawn:
-            figure.png.unlink(missing_ok=True)
-            figure.svg.unlink(missing_ok=True)
 
 
 def subjects_for(job: FigureJob, subjects: Sequence[SubjectMetrics]) -> list[SubjectMetrics]:

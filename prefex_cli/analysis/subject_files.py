@@ -39,19 +39,17 @@ def analyze_subject_files(
     mvnx_path: str | None,
     xdf_path: str | None = None,
     xdf_options: XdfOptions | None = None,
-    telemetry: bool = True,
 ) -> SubjectOutcome:
-    """The subject's metrics from its files; ``telemetry=False``: from their records alone
-    (no telemetry, no motion capture), for the figures drawn ahead (render/plan.py)."""
+    """The subject's metrics from its files."""
     problems: list[Problem] = []
     warnings: list[str] = []
-    session = _read(files.session, problems, warnings, telemetry) if files.session else None
+    session = _read(files.session, problems, warnings) if files.session else None
     if session is not None and not session.events:
         problems.append((session.path, "holds no session: only its metadata"))
         session = None
     validations = [
         v
-        for v in (_read([p], problems, warnings, telemetry) for p in files.validations)
+        for v in (_read([p], problems, warnings) for p in files.validations)
         if v is not None and _of_this_session(v, files, warnings)
     ]
     used = [
@@ -135,14 +133,12 @@ def file_problem(path: str, exc: BaseException) -> Problem:
     return path, _flat(f"cannot be read ({type(exc).__name__}: {exc})")
 
 
-def _read(
-    paths: list[str], problems: list[Problem], warnings: list[str], telemetry: bool = True
-) -> SessionData | None:
+def _read(paths: list[str], problems: list[Problem], warnings: list[str]) -> SessionData | None:
     """One file, or a session's segments joined on one time axis (log/join.py)."""
     try:
         if len(paths) == 1:
-            return read_session(paths[0], telemetry=telemetry)
-        session, notes = read_joined(paths, telemetry=telemetry)
+            return read_session(paths[0])
+        session, notes = read_joined(paths)
     except Exception as exc:  # decoders raise more than SessionFileError
         problems.append(file_problem(paths[0], exc))
         return None

@@ -12,11 +12,6 @@ from __future__ import annotations
 
 import math
 import threading
-import time
-from collections.abc import Callable
-
-import numpy as np
-from numpy.typing import NDArray
 
 from ...errors import PrefexError
 from ...profiles import Smoothing, TorqueProfile
@@ -24,7 +19,6 @@ from ...protocol import ProtocolSpec
 from ..device import Exoskeleton
 from ..link.capabilities import FAULT_RAMP_MS, HEARTBEAT_TIMEOUT_MS
 from ..link.messages import (
-    SAMPLE_DTYPE,
     Assist,
     DeviceHello,
     Error,
@@ -34,7 +28,7 @@ from ..link.messages import (
 )
 from ..link.wire import MAX_PAYLOAD_BYTES, NO_SEQUENCE, ErrorCode, MessageType
 from ..server.reference_device import wire_samples
-from .probe import Reply, now_s
+from .probe import Reply, SampleRecord, now_s
 
 POLL_S = 0.01
 
@@ -52,10 +46,11 @@ def unchecked_profile(profile_id: int, features: tuple[float, ...]) -> TorquePro
         return profile
 
 
-class ExoskeletonProbe:
+class ExoskeletonProbe(SampleRecord):
     """Drive and record an ``Exoskeleton`` (see module doc)."""
 
     def __init__(self, exo: Exoskeleton, protocol: ProtocolSpec) -> None:
+        super().__init__()
         self.exo = exo
         info = exo.info
         shape = protocol.shape
@@ -79,12 +74,8 @@ class ExoskeletonProbe:
             max_payload_bytes=MAX_PAYLOAD_BYTES,
         )
         self.handshake_s = 0.0
-        self.lost: str | None = None
-        self.latest: NDArray[np.void] | None = None
         self._rate_hz = float(info.control_rate_hz)
-        self._chunks: list[tuple[float, NDArray[np.void]]] = []
         self._offset_s = -math.inf  # device - host: the largest (device time - read time)
-        self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="prefex-check-exo", daemon=True)
         self._thread.start()
@@ -118,25 +109,6 @@ class ExoskeletonProbe:
             return Reply(sent, now_s(), Error(NO_SEQUENCE, 0, code, str(exc)))
         return Reply(sent, now_s())
 
-    def wait_until(self, condition: Callable[[NDArray[np.void]], bool], timeout_s: float) -> bool:
-        deadline = now_s() + timeout_s
-        while now_s() < deadline and self.lost is None:
-            with self._lock:
-                latest = self.latest
-            if latest is not None and condition(latest):
-                return True
-            time.sleep(0.002)
-        return False
-
-    def samples(self) -> tuple[NDArray[np.void], NDArray[np.float64]]:
-        with self._lock:
-            chunks = list(self._chunks)
-        if not chunks:
-            return np.zeros(0, dtype=SAMPLE_DTYPE), np.zeros(0)
-        samples = np.concatenate([c for _, c in chunks])
-        receipt = np.concatenate([np.full(len(c), t) for t, c in chunks])
-        return samples, receipt
-
     def close(self, abort: bool = False) -> None:
         self._stop.set()
         if threading.current_thread() is not self._thread:
@@ -157,8 +129,7 @@ class ExoskeletonProbe:
             if len(block):
                 samples = wire_samples(block, self._rate_hz)
                 with self._lock:
-                    self._chunks.append((read_s, samples))
-                    self.latest = samples[-1]
+                    self.record(read_s, samples)
                     self._offset_s = max(self._offset_s, float(block.time_s[-1]) - read_s)
             next_s = max(next_s + POLL_S, now_s())
             self._stop.wait(max(0.0, next_s - now_s()))

@@ -79,10 +79,49 @@ class _Pending:
     state: State | None = None
 
 
-class WireProbe:
+class SampleRecord:
+    """What a probe has received of a device's telemetry, shared by the wire and in-process
+    probes: every sample with its host receipt time, the newest sample, and why the device was
+    lost (if it was). Subclasses append under ``_lock``."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.chunks: list[tuple[float, NDArray[np.void]]] = []  # (host receipt s, samples)
+        self.latest: NDArray[np.void] | None = None  # the newest sample
+        self.lost: str | None = None  # why the link ended, if it did
+
+    def record(self, received_s: float, samples: NDArray[np.void]) -> None:
+        """Keep a batch of samples received at ``received_s`` (call with ``_lock`` held)."""
+        self.chunks.append((received_s, samples))
+        self.latest = samples[-1]
+
+    def wait_until(self, condition: Callable[[NDArray[np.void]], bool], timeout_s: float) -> bool:
+        """Wait for a newest sample meeting ``condition``; False after ``timeout_s``."""
+        deadline = now_s() + timeout_s
+        while now_s() < deadline and self.lost is None:
+            with self._lock:
+                latest = self.latest
+            if latest is not None and condition(latest):
+                return True
+            time.sleep(0.002)
+        return False
+
+    def samples(self) -> tuple[NDArray[np.void], NDArray[np.float64]]:
+        """Every sample so far (SAMPLE_DTYPE) and its host receipt time, s."""
+        with self._lock:
+            chunks = list(self.chunks)
+        if not chunks:
+            return np.zeros(0, dtype=SAMPLE_DTYPE), np.zeros(0)
+        samples = np.concatenate([c for _, c in chunks])
+        receipt = np.concatenate([np.full(len(c), t) for t, c in chunks])
+        return samples, receipt
+
+
+class WireProbe(SampleRecord):
     """One authenticated connection to a device (see module doc)."""
 
     def __init__(self, address: str, key: bytes, timeout_s: float = 3.0) -> None:
+        super().__init__()
         self.address = address
         host, port = parse_address(address)
         started = now_s()
@@ -99,7 +138,6 @@ class WireProbe:
         self.handshake_s = now_s() - started
         self.device: DeviceHello = handshake.device
         self.channel: Channel = handshake.channel
-        self._lock = threading.Lock()
         self._offset = ClockOffsetFilter()
         self._offset.add(
             round_trip(
@@ -109,13 +147,10 @@ class WireProbe:
                 handshake.hello_received_s,
             )
         )
-        self.chunks: list[tuple[float, NDArray[np.void]]] = []  # (host receipt s, samples)
         self.states: list[tuple[float, State]] = []
         self.errors: list[tuple[float, Error]] = []  # ERRORs answering no command
         self.heartbeats: list[float] = []  # host send times
         self.echoes: dict[float, HeartbeatEcho] = {}  # by the heartbeat's host time
-        self.latest: NDArray[np.void] | None = None  # the newest sample
-        self.lost: str | None = None  # why the link ended, if it did
         self._pending: dict[int, _Pending] = {}
         self._last_state: State | None = None
         self._paused = threading.Event()
@@ -174,27 +209,6 @@ class WireProbe:
         with self._lock:
             return self.heartbeats[-1] if self.heartbeats and self._paused.is_set() else None
 
-    def wait_until(self, condition: Callable[[NDArray[np.void]], bool], timeout_s: float) -> bool:
-        """Wait for a newest sample meeting ``condition``; False after ``timeout_s``."""
-        deadline = now_s() + timeout_s
-        while now_s() < deadline and self.lost is None:
-            with self._lock:
-                latest = self.latest
-            if latest is not None and condition(latest):
-                return True
-            time.sleep(0.002)
-        return False
-
-    def samples(self) -> tuple[NDArray[np.void], NDArray[np.float64]]:
-        """Every sample so far (SAMPLE_DTYPE) and its host receipt time, s."""
-        with self._lock:
-            chunks = list(self.chunks)
-        if not chunks:
-            return np.zeros(0, dtype=SAMPLE_DTYPE), np.zeros(0)
-        samples = np.concatenate([c for _, c in chunks])
-        receipt = np.concatenate([np.full(len(c), t) for t, c in chunks])
-        return samples, receipt
-
     def close(self, abort: bool = False) -> None:
         """Close the connection; ``abort`` resets it (a dropped link) instead of closing."""
         self._stop.set()
@@ -240,8 +254,7 @@ class WireProbe:
         with self._lock:
             if isinstance(message, Telemetry):
                 if len(message.samples):
-                    self.chunks.append((received, message.samples))
-                    self.latest = message.samples[-1]
+                    self.record(received, message.samples)
             elif isinstance(message, HeartbeatEcho):
                 self.echoes[message.host_time_s] = message
                 self._offset.add(

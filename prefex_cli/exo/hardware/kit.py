@@ -37,9 +37,9 @@ from numpy.typing import NDArray
 
 from ...clock import Clock
 from ...errors import DeviceError, UsageError
-from ...profiles import TorqueProfile
 from ...records.telemetry import TelemetryBlock
-from ..device import DeviceInfo, DeviceSpec, LinkState
+from ..device import DeviceInfo, DeviceSpec
+from ..sim.controlled import ControlledExoskeleton
 from ..sim.controller import Controller, ControllerState
 from ..sim.filters import RecursiveFilter, butterworth_lowpass
 from ..sim.phase import PhaseEstimator, PhaseEstimatorConfig
@@ -51,7 +51,7 @@ _SWITCH_INTERVAL_S = 0.0005
 _REALTIME_PRIORITY = 10
 
 
-class HardwareExo:
+class HardwareExo(ControlledExoskeleton):
     """The device kit over ``backend`` (module doc). Call ``start()`` on the wall clock."""
 
     def __init__(
@@ -219,41 +219,15 @@ class HardwareExo:
             telemetry_rates_hz=(self.rate_hz,),
         )
 
-    def set_profile(self, profile: TorqueProfile) -> None:
-        with self.lock:
-            self.controller.set_profile(profile, self._catch_up())
-
-    def set_assistance(self, on: bool) -> None:
-        with self.lock:
-            if not self.controller.set_assistance(on, self._catch_up()):
-                raise DeviceError(
-                    "the exoskeleton is in its safe state: rearm it before switching assistance on"
-                )
-
-    def read_telemetry(self) -> TelemetryBlock:
-        with self.lock:
-            self._catch_up()
-            blocks, self._telemetry = self._telemetry, []
-        return blocks[0] if len(blocks) == 1 else TelemetryBlock.concat(blocks)
-
-    def link_state(self) -> LinkState:
-        with self.lock:
-            self._catch_up()
-            return LinkState.SAFE if self.controller.state is ControllerState.SAFE else LinkState.OK
-
     def rearm(self) -> None:
         with self.lock:
-            self._catch_up()
+            self._catch_up()  # a failure found by the ticks due now refuses it too
             if self.failure is not None:
                 raise DeviceError(
                     f"the hardware backend {self.backend.name!r} failed ({self.failure}): "
                     "not re-armed; restart the device"
                 )
-            self.controller.rearm()
-
-    def safe_stop(self) -> None:
-        with self.lock:
-            self.controller.fault_stop(self._catch_up())
+            super().rearm()
 
     def close(self) -> None:
         """Ramp to zero (the fault ramp, 80 ms), stop the loop, ``safe_stop`` and close the

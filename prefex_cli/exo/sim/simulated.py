@@ -43,11 +43,11 @@ from numpy.typing import NDArray
 
 from ...clock import Clock
 from ...errors import DeviceError, UsageError
-from ...profiles import TorqueProfile
 from ...protocol import ProtocolSpec
 from ...records.telemetry import MocapBlock, TelemetryBlock
-from ..device import DeviceInfo, LinkState
-from .controller import Controller, ControllerState
+from ..device import DeviceInfo
+from .controlled import ControlledExoskeleton
+from .controller import Controller
 from .filters import RecursiveFilter, butterworth_lowpass, first_order_lag
 from .phase import PhaseEstimator, PhaseEstimatorConfig
 from .walker import GroundTruth, SimulatedMocap, Walker, WalkerParams
@@ -108,7 +108,7 @@ class _Sensed(NamedTuple):
         )
 
 
-class SimulatedExo:
+class SimulatedExo(ControlledExoskeleton):
     """An eWalk-like hip exoskeleton on a simulated walker (implements ``Exoskeleton``).
 
     ``walker`` None: the normative subject (WalkerParams defaults) at the protocol's stride time.
@@ -272,44 +272,6 @@ class SimulatedExo:
             control_rate_hz=self.rate_hz,
             telemetry_rates_hz=(self.rate_hz,),
         )
-
-    def set_profile(self, profile: TorqueProfile) -> None:
-        """Crossfade to ``profile``; DeviceError (nothing moves) if the device refuses it."""
-        with self.lock:
-            self.controller.set_profile(profile, self._catch_up())
-
-    def set_assistance(self, on: bool) -> None:
-        """Ramp assistance on or off; DeviceError for on while in the safe state."""
-        with self.lock:
-            if not self.controller.set_assistance(on, self._catch_up()):
-                raise DeviceError(
-                    "the exoskeleton is in its safe state: rearm it before switching assistance on"
-                )
-
-    def read_telemetry(self) -> TelemetryBlock:
-        with self.lock:
-            self._catch_up()
-            block = (
-                self._telemetry[0]
-                if len(self._telemetry) == 1
-                else TelemetryBlock.concat(self._telemetry)
-            )
-            self._telemetry = []
-            return block
-
-    def link_state(self) -> LinkState:
-        with self.lock:
-            self._catch_up()
-            return LinkState.SAFE if self.controller.state is ControllerState.SAFE else LinkState.OK
-
-    def rearm(self) -> None:
-        with self.lock:
-            self._catch_up()
-            self.controller.rearm()
-
-    def safe_stop(self) -> None:
-        with self.lock:
-            self.controller.fault_stop(self._catch_up())
 
     def close(self) -> None:
         with self.lock:

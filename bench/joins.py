@@ -18,25 +18,13 @@ from itertools import pairwise
 from pathlib import Path
 
 from prefex_cli.log.chain import read_chain
-from prefex_cli.log.reader import read_session
-from tests.support.study_day import FAST_PROTOCOL, SEEDS, prefex
+from tests.support.study_day import FAST_PROTOCOL, SEEDS, first_and_last_ns, prefex
 
 #: 15 moments: the middle of trials A and B and of the gap, in comparisons 1 to 4 (a resumed
 #: segment repeats the comparison it was killed in, so each point is reached).
 KILLS = [f"mid:{phase}:{k}" for k in (1, 2, 3, 4) for phase in ("trial_a", "gap", "trial_b")]
 KILLS = [*KILLS, "mid:trial_a:4", "mid:trial_b:4", "mid:gap:4"][:15]
 QUICK_KILLS = ["mid:trial_b:1", "mid:trial_a:2", "mid:gap:2", "mid:trial_b:3", "mid:trial_a:4"]
-
-
-def _bounds(path: Path) -> tuple[int, int] | None:
-    data = read_session(path)
-    firsts = [e.time_ns for e in data.events[:1]]
-    lasts = [e.time_ns for e in data.events[-1:]]
-    for times in (data.telemetry_log_time_ns, data.mocap_log_time_ns):
-        if len(times):
-            firsts.append(int(times[0]))
-            lasts.append(int(times[-1]))
-    return (min(firsts), max(lasts)) if firsts else None
 
 
 def main() -> None:
@@ -62,7 +50,7 @@ def main() -> None:
                 segments.append(out)
             if point is None:
                 assert run.returncode == 0, run.stderr
-        bounds = [(s, b) for s in segments if (b := _bounds(s)) is not None]
+        bounds = [(s, b) for s in segments if (b := first_and_last_ns(s)) is not None]
         back = 0
         for (_, (_, end)), (segment, (start, _)) in pairwise(bounds):
             gap_ms = (start - end) / 1e6

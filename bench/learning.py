@@ -60,6 +60,7 @@ from bench.studies import (
     calibration,
     cell,
     condition_traces,
+    finite,
     mean_se,
     mixed_traces,
     over_seeds,
@@ -405,18 +406,7 @@ def main() -> None:
         f"{os.getloadavg()[0]:.1f} (timings grow with other processes' load)"
     )
     summary = {"participants": args.participants, "seeds": seeds, **results}
-    print(json.dumps(_finite(summary)))
-
-
-def _finite(value: Any) -> Any:
-    """The figures with NaN as null (JSON has no NaN)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
+    print(json.dumps(finite(summary)))
 
 
 if __name__ == "__main__":

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from bench.calibration import calibration_report, print_reliability
-from bench.studies import TUNING_SEEDS, Traces, mean_se, run_traces
+from bench.studies import TUNING_SEEDS, Traces, finite, mean_se, run_traces
 from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, NO_PREFERENCE_BAYES_FACTOR
 from prefex_cli.learning.stopping import AUTO_STOP, NO_PREFERENCE_STOP, NO_STOP, StopRule
 from prefex_cli.protocol import load_protocol
@@ -261,7 +261,7 @@ def main() -> None:
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "seconds": round(time.perf_counter() - started, 1),
         "note": "figures are [mean over seeds, standard error across seeds]",
-        "figures": _finite(results),
+        "figures": finite(results),
     }
     out = (
         args.out or RESULTS / f"no_preference-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}.json"
@@ -327,16 +327,6 @@ def _print(results: dict[str, Any]) -> None:
                 f"| {name} | {prior} | " + " | ".join(cells)
                 + f" | {d['median']:g}/{d['p90']:g}/{d['max']:g} |"
             )  # fmt: skip
-
-
-def _finite(value: Any) -> Any:
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
 
 
 if __name__ == "__main__":

@@ -51,8 +51,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bench.learning import COMPARISONS, STOP_COMPARISONS, _finite, rule_name
-from bench.studies import CONDITIONS, TUNING_SEEDS, cell, mean_se
+from bench.learning import COMPARISONS, STOP_COMPARISONS, rule_name
+from bench.studies import CONDITIONS, TUNING_SEEDS, cell, finite, mean_se
 from bench.tuning import grid as threshold_grid
 from prefex_cli.cli.common import default_protocol_path
 from prefex_cli.learning.learner import Learner
@@ -345,7 +345,7 @@ def main() -> None:
     summary = {"seeds": seeds, "participants": args.participants, **_choose(runs)}
     if args.participants >= 2 * args.chunk:
         summary["held_out"] = _held_out(runs, args.chunk)
-    print(json.dumps(_finite(summary)))
+    print(json.dumps(finite(summary)))
 
 
 if __name__ == "__main__":

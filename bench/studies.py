@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import pickle
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -213,3 +214,14 @@ def cell(value: tuple[float, float], digits: int = 3) -> str:
     if not np.isfinite(mean):
         return "-"
     return f"{mean:.{digits}f} ({se:.{digits}f})" if np.isfinite(se) else f"{mean:.{digits}f}"
+
+
+def finite(value: Any) -> Any:
+    """The figures with NaN as null (JSON has no NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite(v) for v in value]
+    return value

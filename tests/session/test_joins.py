@@ -7,19 +7,13 @@ from itertools import pairwise
 from pathlib import Path
 
 from prefex_cli.log.chain import read_chain
-from prefex_cli.log.reader import read_session
-from tests.support.study_day import FAST_PROTOCOL, SEEDS, prefex, resume_until_done
-
-
-def _first_and_last_ns(path: Path) -> tuple[int, int] | None:
-    data = read_session(path)
-    firsts = [e.time_ns for e in data.events[:1]]
-    lasts = [e.time_ns for e in data.events[-1:]]
-    for times in (data.telemetry_log_time_ns, data.mocap_log_time_ns):
-        if len(times):
-            firsts.append(int(times[0]))
-            lasts.append(int(times[-1]))
-    return (min(firsts), max(lasts)) if firsts else None
+from tests.support.study_day import (
+    FAST_PROTOCOL,
+    SEEDS,
+    first_and_last_ns,
+    prefex,
+    resume_until_done,
+)
 
 
 def test_no_join_of_a_six_kill_chain_steps_back_in_time(tmp_path: Path) -> None:
@@ -36,13 +30,13 @@ def test_no_join_of_a_six_kill_chain_steps_back_in_time(tmp_path: Path) -> None:
     points = ["mid:trial_a:2", "mid:trial_b:2", "mid:trial_a:3", "mid:trial_b:3", "mid:gap:4"]
     segments = resume_until_done(first, tmp_path, [*points, None])
     assert len(segments) == 7
-    bounds = [b for s in segments if (b := _first_and_last_ns(s)) is not None]
+    bounds = [b for s in segments if (b := first_and_last_ns(s)) is not None]
     assert len(bounds) >= 6
     steps_back = [(end - start) / 1e9 for (_, end), (start, _) in pairwise(bounds) if start <= end]
     assert steps_back == []
     chain = read_chain(segments[-1])
     assert chain.complete and [r.comparison for r in chain.learning] == [1, 2, 3, 4]
     for previous, segment in pairwise(chain.segments):
-        previous_bounds = _first_and_last_ns(Path(previous.path))
+        previous_bounds = first_and_last_ns(Path(previous.path))
         if previous_bounds is not None:
             assert segment.metadata.segment.previous_end_ns == previous_bounds[1]

@@ -98,3 +98,16 @@ def chain_of(path: Path) -> SessionChain:
 def summary(folder: Path) -> dict[str, Any]:
     document: dict[str, Any] = json.loads((folder / "summary.json").read_text())
     return document
+
+
+def first_and_last_ns(path: Path) -> tuple[int, int] | None:
+    """The first and last log time (ns) of a segment's events, telemetry and motion capture;
+    None for a file without any."""
+    data = read_session(path)
+    firsts = [e.time_ns for e in data.events[:1]]
+    lasts = [e.time_ns for e in data.events[-1:]]
+    for times in (data.telemetry_log_time_ns, data.mocap_log_time_ns):
+        if len(times):
+            firsts.append(int(times[0]))
+            lasts.append(int(times[-1]))
+    return (min(firsts), max(lasts)) if firsts else None

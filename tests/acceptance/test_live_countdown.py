@@ -96,6 +96,8 @@ def test_the_countdowns_through_a_pause_a_late_answer_and_its_grace(tmp_path: Pa
         late_from = len(terminal.raw)
         terminal.press("a")  # late: the window opens for the grace period
         terminal.wait_for("Answer for comparison 1: A")
+        # the answer is drawn as the key is read, the grace's prompt with the frame after it
+        terminal.wait_for("Answer taken after the window")
         inside = " ".join(terminal.text().replace("│", " ").split())  # the panel's lines
         assert " ".join(LATE_ANSWER_PROMPT.split()) in inside, terminal.text()
         number, phase, _, grace_left, _ = _consistent(terminal)

@@ -60,6 +60,7 @@ class ComparisonMetrics:
     stance_swing_ratio: float  # NaN when no cycle had a known foot-off
     pr_a: float  # PR of profile A over all its cycles (NaN if none)
     pr_b: float
+    grade: int | None = None  # a graded answer's grade (+2 A clearly .. -2 B clearly)
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,6 +263,7 @@ def _comparisons(
                 ratio_within(phases, mine) if phases else float("nan"),
                 _pr(power, answer.pair[0]),
                 _pr(power, answer.pair[1]),
+                answer.grade,
             )
         )
     return tuple(result)

@@ -106,7 +106,7 @@ def _subject(s: SubjectMetrics) -> dict[str, Any]:
 
 
 def _comparison(c: ComparisonMetrics) -> dict[str, Any]:
-    return {
+    document = {
         "comparison": c.comparison,
         "pair": list(c.pair),
         "answer": c.answer,
@@ -116,6 +116,9 @@ def _comparison(c: ComparisonMetrics) -> dict[str, Any]:
         "pr_a": _number(c.pr_a),
         "pr_b": _number(c.pr_b),
     }
+    if c.grade is not None:  # a graded session's answers only
+        document["grade"] = c.grade
+    return document
 
 
 def _agreement(a: StrikeAgreement) -> dict[str, Any]:
@@ -168,6 +171,7 @@ _COMPARISON = {
         "stance_swing_ratio": _NUMBER,
         "pr_a": _NUMBER,
         "pr_b": _NUMBER,
+        "grade": {"enum": [2, 1, 0, -1, -2]},
     },
 }
 _AGREEMENT = {

@@ -85,7 +85,7 @@ def answers(session: SessionData) -> tuple[FinalAnswer, ...]:
     """The last word on each comparison: the learning records when the session has them (what
     the learner learned), else the answer events (a validation, or a file cut before)."""
     if session.learning:
-        return tuple(FinalAnswer(r.comparison, r.pair, r.answer) for r in session.learning)
+        return tuple(FinalAnswer(r.comparison, r.pair, r.answer, r.grade) for r in session.learning)
     return session.answers()
 
 

@@ -28,7 +28,13 @@ from rich.text import Text
 from ..exo.device import LinkState
 from ..records.events import Phase
 from ..records.telemetry import TelemetryBlock
-from ..session.frontend import AnswerShown, LearningShown, NullObserver, PhaseInfo
+from ..session.frontend import (
+    GRADE_KEY_WORDS,
+    AnswerShown,
+    LearningShown,
+    NullObserver,
+    PhaseInfo,
+)
 
 _BARS = "▁▂▃▄▅▆▇█"
 _HISTORY = 240  # points kept for the sparklines (about 4.8 s at 50 points per second)
@@ -62,6 +68,8 @@ def keys_line(info: PhaseInfo | None, paused: bool) -> str:
         return ""
     if info.phase is Phase.FAMILIARIZATION:
         return "Keys: S skip the walk, P pause, Q stop"
+    if info.phase is Phase.ANSWER and info.graded:
+        return f"Keys: {GRADE_KEY_WORDS}, R repeat, P pause, Q stop"
     if info.phase is Phase.ANSWER:
         return "Keys: A, B, = (about equal), R repeat, P pause, Q stop"
     return "Keys: R repeat, P pause, Q stop (answers are taken after trial B)"

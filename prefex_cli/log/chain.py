@@ -227,7 +227,7 @@ class SessionChain:
 
     def answers(self) -> tuple[FinalAnswer, ...]:
         """The answers the learner recorded, in order (what a resume replays)."""
-        return tuple(FinalAnswer(r.comparison, r.pair, r.answer) for r in self.learning)
+        return tuple(FinalAnswer(r.comparison, r.pair, r.answer, r.grade) for r in self.learning)
 
     @property
     def planned(self) -> int | None:

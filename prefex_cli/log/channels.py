@@ -272,6 +272,11 @@ _EVENT_DATA = {
         "pair": _PAIR,
         "answer": _string("A, B or equal"),
         "previous": _string("the answer before it was changed"),
+        "grade": _integer(
+            "a graded answer's grade: 2 A clearly, 1 A slightly, 0 about equal, -1 B slightly, "
+            "-2 B clearly (graded sessions only)"
+        ),
+        "previous_grade": _integer("the grade before it was changed (answer_changed, graded)"),
         "reason": _string("why (key, link_lost, ...)"),
         "paused_s": _number("pause, s"),
         "detail": _string("what happened"),
@@ -331,6 +336,13 @@ LEARNING_SCHEMA = _object(
         "comparison": _integer("1-based comparison number"),
         "pair": _PAIR,
         "answer": {"type": "string", "enum": ["A", "B", "equal"]},
+        "grade": {
+            "type": "integer",
+            "enum": [2, 1, 0, -1, -2],
+            "description": "the answer's grade in a graded session (2 A clearly, 1 A slightly, "
+            "0 about equal, -1 B slightly, -2 B clearly; its sign is the answer); left out for "
+            "a binary answer",
+        },
         "weights_mean": _WEIGHTS,
         "weights_ci": _feature_map(
             "feature name -> [low, high] credible interval of the weight",

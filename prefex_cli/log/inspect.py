@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..answers import answer_words
 from ..errors import SessionFileError
 from ..records.base import frozen
 from ..records.events import (
@@ -76,7 +77,7 @@ def inspect_file(path: str | Path) -> Inspection:
     scan = scan_file(path, SUMMARY_TOPICS)
     session = records_from_scan(scan)
     end = session.session_end()
-    learned = tuple(FinalAnswer(r.comparison, r.pair, r.answer) for r in session.learning)
+    learned = tuple(FinalAnswer(r.comparison, r.pair, r.answer, r.grade) for r in session.learning)
     comparisons = {a.comparison for a in learned}
     taken = {e.data.comparison for e in session.events if isinstance(e.data, AnswerTaken)}
     preferred = end.preferred_id if end is not None else None
@@ -222,7 +223,8 @@ def _resume_lines(i: Inspection) -> list[str]:
 
 def _answer(answer: FinalAnswer) -> str:
     chosen = answer.chosen_id
-    return f"{answer.answer}" + (f" (profile {chosen})" if chosen is not None else "")
+    shown = answer_words(answer.answer, answer.grade)
+    return shown + (f" (profile {chosen})" if chosen is not None else "")
 
 
 def _state(i: Inspection) -> str:

@@ -93,18 +93,27 @@ class PhaseEnd:
 
 @frozen
 class AnswerTaken:
+    """An answer key taken; ``grade`` (+2 A clearly .. -2 B clearly) in a graded session
+    (``learning.answers: graded``), None otherwise (left out of the file)."""
+
     comparison: int
     pair: tuple[int, int]
     answer: Answer
     chosen_id: int | None = None
+    grade: int | None = None
 
 
 @frozen
 class AnswerChanged:
+    """An answer replaced by another key in the same window; with graded answers also the
+    grades (a change of grade alone, A clearly to A slightly, is a change too)."""
+
     comparison: int
     previous: Answer
     answer: Answer
     chosen_id: int | None = None
+    grade: int | None = None
+    previous_grade: int | None = None
 
 
 @frozen

@@ -265,8 +265,9 @@ class LearningRecord:
     reward model in use (linear, ideal, average), ``expected_regret`` the preferred profile's
     posterior expected regret, ``family_probabilities`` P(linear), P(ideal) (None with the
     linear model alone), ``ideal_mean`` / ``importance_mean`` the ideal-point estimates,
-    ``fit`` the fit check (None in aprel mode), ``stop`` the stopping rule's decision. Files
-    written before these fields read back with their defaults.
+    ``fit`` the fit check (None in aprel mode), ``stop`` the stopping rule's decision,
+    ``grade`` the answer's grade (+2 A clearly .. -2 B clearly) in a graded session, None for a
+    binary answer. Files written before these fields read back with their defaults.
     """
 
     comparison: int
@@ -293,6 +294,7 @@ class LearningRecord:
     importance_mean: dict[str, float] | None = None
     fit: FitRecord | None = None
     stop: StopRecord | None = None
+    grade: int | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
@@ -314,11 +316,13 @@ class LearningRecord:
 
 @frozen
 class FinalAnswer:
-    """The last word on one comparison: its answer event, or the answer it was changed to."""
+    """The last word on one comparison: its answer event, or the answer it was changed to;
+    ``grade`` its grade in a graded session (None: a binary answer)."""
 
     comparison: int
     pair: tuple[int, int]
     answer: Answer
+    grade: int | None = None
 
     @property
     def chosen_id(self) -> int | None:
@@ -372,10 +376,14 @@ class SessionRecords:
         for event in self.events:
             data = event.data
             if isinstance(data, AnswerTaken):
-                final[data.comparison] = FinalAnswer(data.comparison, data.pair, data.answer)
+                final[data.comparison] = FinalAnswer(
+                    data.comparison, data.pair, data.answer, data.grade
+                )
             elif isinstance(data, AnswerChanged) and data.comparison in final:
                 taken = final[data.comparison]
-                final[data.comparison] = FinalAnswer(taken.comparison, taken.pair, data.answer)
+                final[data.comparison] = FinalAnswer(
+                    taken.comparison, taken.pair, data.answer, data.grade
+                )
         return tuple(final[k] for k in sorted(final))
 
     def session_end(self) -> SessionEnd | None:

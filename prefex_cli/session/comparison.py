@@ -2,8 +2,10 @@
 
 Used by the learning session and by validation alike. The answer comes either from a
 simulated participant (who gets the two trials they walked) or from the experimenter's keys
-(A, B, =), and can be changed until the answer phase ends; an answer that comes after the
-window has run out opens it again for LATE_ANSWER_GRACE_S, so that it too can be changed.
+(A, B, =; in a graded session, ``learning.answers: graded``, the keys 1 to 5 for "A clearly"
+to "B clearly", frontend.GRADE_KEYS), and can be changed until the answer phase ends; an
+answer that comes after the window has run out opens it again for LATE_ANSWER_GRACE_S, so
+that it too can be changed. A validation round's answers stay binary.
 """
 
 from __future__ import annotations
@@ -12,17 +14,18 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
-from ..answers import Answer
+from ..answers import Answer, answer_of_grade, answer_words
 from ..participants import Participant, Trial
 from ..profiles import TorqueProfile
 from ..protocol import TimingSpec
 from ..records.events import AnswerChanged, AnswerTaken, Phase, PhaseOutcome, Reason, Repeat
 from ..records.telemetry import TelemetryBlock
-from .frontend import AnswerShown, Key, PhaseInfo
+from .frontend import GRADE_KEY_WORDS, GRADE_KEYS, AnswerShown, Key, PhaseInfo
 from .phases import PhaseDriver
 
 _ANSWER_KEYS = {Key.A: Answer.A, Key.B: Answer.B, Key.EQUAL: Answer.EQUAL}
 ANSWER_PROMPT = "Ask the participant: A or B?"  # the keys line lists the keys
+GRADED_ANSWER_PROMPT = f"Ask the participant: A or B, and how clearly? Keys {GRADE_KEY_WORDS}"
 #: After an answer that came when the answer window had already run out, the window stays
 #: open this long, so a mistyped key can still be changed before the next comparison starts.
 LATE_ANSWER_GRACE_S = 2.0
@@ -40,6 +43,7 @@ class ComparisonResult:
     answer: Answer
     trial_a: Trial
     trial_b: Trial
+    grade: int | None = None  # a graded answer's grade (None: binary)
 
 
 @dataclass(frozen=True)
@@ -55,11 +59,17 @@ class ComparisonPlan:
 
 class ComparisonRunner:
     def __init__(
-        self, driver: PhaseDriver, timing: TimingSpec, participant_for: ParticipantFor
+        self,
+        driver: PhaseDriver,
+        timing: TimingSpec,
+        participant_for: ParticipantFor,
+        graded: bool = False,
     ) -> None:
+        """``graded``: the experimenter's keys give graded answers (1 to 5), not A, B, =."""
         self.driver = driver
         self.timing = timing
         self.participant_for = participant_for
+        self.graded = graded
 
     def run(
         self, plan: ComparisonPlan, profile_a: TorqueProfile, profile_b: TorqueProfile
@@ -86,7 +96,7 @@ class ComparisonRunner:
             label = "off" if profile is None else _name(profile)
             on = profile is not None
             result = driver.run(
-                _info(plan, phase, label, after_s),
+                _info(plan, phase, label, after_s, self.graded),
                 duration_s,
                 on,
                 None if profile is None else profile.id,
@@ -96,38 +106,46 @@ class ComparisonRunner:
                 return None
             walked.append(result.telemetry)
         trial_a, trial_b = Trial(profile_a, walked[0]), Trial(profile_b, walked[2])
-        answer = self._answer(plan, (profile_a.id, profile_b.id), trial_a, trial_b)
-        if answer is None:
+        given = self._answer(plan, (profile_a.id, profile_b.id), trial_a, trial_b)
+        if given is None:
             return None
-        return ComparisonResult(answer, trial_a, trial_b)
+        answer, grade = given
+        return ComparisonResult(answer, trial_a, trial_b, grade)
 
     def _answer(
         self, plan: ComparisonPlan, pair: tuple[int, int], trial_a: Trial, trial_b: Trial
-    ) -> Answer | None:
+    ) -> tuple[Answer, int | None] | None:
+        """The last answer (and its grade, graded) given in the window; None: repeat."""
         driver = self.driver
-        given: list[Answer] = []
+        given: list[tuple[Answer, int | None]] = []
 
-        def take(answer: Answer) -> None:
+        def take(answer: Answer, grade: int | None = None) -> None:
             previous = given[-1] if given else None
-            given.append(answer)
+            given.append((answer, grade))
             chosen = {Answer.A: pair[0], Answer.B: pair[1]}.get(answer)
             if previous is None:
-                driver.event(AnswerTaken(plan.number, pair, answer, chosen))
-            elif previous is not answer:
-                driver.event(AnswerChanged(plan.number, previous, answer, chosen))
-            if previous is not answer:
-                changed = None if previous is None else str(previous)
+                driver.event(AnswerTaken(plan.number, pair, answer, chosen, grade))
+            elif previous != (answer, grade):
+                was, was_grade = previous
+                driver.event(AnswerChanged(plan.number, was, answer, chosen, grade, was_grade))
+            if previous != (answer, grade):
+                changed = None if previous is None else answer_words(*previous)
                 label = plan.title.split(" of ")[0].lower()
-                shown = AnswerShown(plan.number, pair, str(answer), changed, label)
+                shown = AnswerShown(plan.number, pair, answer_words(answer, grade), changed, label)
                 driver.observer.answer_taken(shown)
 
         def on_key(key: str) -> bool:
+            if self.graded:
+                if key in GRADE_KEYS:
+                    take(answer_of_grade(GRADE_KEYS[key]), GRADE_KEYS[key])
+                    return True
+                return False
             if key in _ANSWER_KEYS:
                 take(_ANSWER_KEYS[Key(key)])
                 return True
             return False
 
-        info = _info(plan, Phase.ANSWER, "off", 0.0)
+        info = _info(plan, Phase.ANSWER, "off", 0.0, self.graded)
         if self.participant_for is not None:
             take(self.participant_for(plan.number, plan.attempt).answer(trial_a, trial_b))
             result = driver.run(info, self.timing.answer_s, False, None)
@@ -139,7 +157,7 @@ class ComparisonRunner:
                 None,
                 on_key=on_key,
                 until=lambda: bool(given),
-                prompt=ANSWER_PROMPT,
+                prompt=GRADED_ANSWER_PROMPT if self.graded else ANSWER_PROMPT,
                 late=(LATE_ANSWER_GRACE_S, LATE_ANSWER_PROMPT),
             )
         if result.outcome is not PhaseOutcome.COMPLETED:
@@ -153,11 +171,22 @@ class ComparisonRunner:
         self.driver.observer.notice(f"Repeating comparison {number}.")
 
 
-def _info(plan: ComparisonPlan, phase: Phase, label: str, after_s: float) -> PhaseInfo:
+def _info(
+    plan: ComparisonPlan, phase: Phase, label: str, after_s: float, graded: bool = False
+) -> PhaseInfo:
     """``after_s``: what the comparison still takes once this phase ends."""
     later = None if plan.later_s is None else plan.later_s + after_s
     return PhaseInfo(
-        phase, plan.title, plan.number, plan.total, label, 0.0, 0.0, plan.attempt, after_s=later
+        phase,
+        plan.title,
+        plan.number,
+        plan.total,
+        label,
+        0.0,
+        0.0,
+        plan.attempt,
+        after_s=later,
+        graded=graded,
     )
 
 

@@ -54,6 +54,18 @@ class Key(enum.StrEnum):
 ANSWER_KEYS = frozenset({Key.A, Key.B, Key.EQUAL})
 KEY_HELP = "A, B, = (about equal), R (repeat), P (pause), Q (stop)"
 
+#: With graded answers (``learning.answers: graded``) the answer keys are the digits 1 to 5,
+#: left to right from "A clearly" to "B clearly" (docs/live-screen.md says why these keys).
+GRADE_KEYS: dict[str, int] = {"1": 2, "2": 1, "3": 0, "4": -1, "5": -2}
+#: What each grade key means, in the order of the keys (the keys line, the prompt, refusals).
+GRADE_KEY_WORDS = "1 A clearly, 2 A slightly, 3 about equal, 4 B slightly, 5 B clearly"
+GRADED_KEY_HELP = f"{GRADE_KEY_WORDS}, R (repeat), P (pause), Q (stop)"
+
+
+def key_help(graded: bool) -> str:
+    """The keys that answer and steer a comparison, as a refusal names them."""
+    return GRADED_KEY_HELP if graded else KEY_HELP
+
 
 @dataclass(frozen=True)
 class PhaseInfo:
@@ -71,6 +83,7 @@ class PhaseInfo:
     #: its own length (None: not a session, e.g. the familiarization walk)
     after_s: float | None = None
     prompt: str | None = None  # what is expected of the people for the length of the phase
+    graded: bool = False  # the session takes graded answers (keys 1 to 5, not A, B, =)
 
     @property
     def words(self) -> str:

@@ -41,7 +41,16 @@ from ..records.events import (
 )
 from ..records.events import LinkLost as LinkLostEvent
 from ..records.telemetry import MocapBlock, TelemetryBlock
-from .frontend import ANSWER_KEYS, KEY_HELP, Key, OperatorInput, PhaseInfo, SessionObserver
+from .frontend import (
+    ANSWER_KEYS,
+    GRADE_KEY_WORDS,
+    GRADE_KEYS,
+    Key,
+    OperatorInput,
+    PhaseInfo,
+    SessionObserver,
+    key_help,
+)
 
 #: Step of the phase loop: the display refresh and the key/link polling period.
 REAL_STEP_S = 0.05
@@ -355,18 +364,21 @@ class PhaseDriver:
 
 
 def refusal(raw: str, info: PhaseInfo) -> str:
-    """The one line that answers a key the phase does not take."""
+    """The one line that answers a key the phase does not take (a graded session's keys
+    1 to 5 in place of A, B and =)."""
     key = raw.lower()
-    if key in ANSWER_KEYS:
+    if key in (GRADE_KEYS if info.graded else ANSWER_KEYS):
         return (
             f"Key {_shown(raw)}: answers are taken in the Answer phase, after trial B "
             f"(now: {info.words})"
         )
+    if info.graded and key in ANSWER_KEYS:
+        return f"Key {_shown(raw)}: this session takes graded answers, keys {GRADE_KEY_WORDS}"
     if key == Key.SKIP:
         return "Key S skips the familiarization walk only"
     if key == Key.REPEAT:
         return f"Key R repeats a comparison; there is none to repeat during {info.words}"
-    return f"Key {_shown(raw)} does nothing; keys: {KEY_HELP}"
+    return f"Key {_shown(raw)} does nothing; keys: {key_help(info.graded)}"
 
 
 def _shown(raw: str) -> str:

@@ -58,14 +58,22 @@ class SessionRunner:
         self.batch = batch
         self.learner = learner
         self.driver = driver
-        self.comparisons = ComparisonRunner(driver, protocol.timing, participant_for)
+        self.comparisons = ComparisonRunner(
+            driver, protocol.timing, participant_for, graded=self.graded
+        )
         self.answers: list[FinalAnswer] = []
 
+    @property
+    def graded(self) -> bool:
+        """The experimenter gives graded answers (``learning.answers: graded``)."""
+        return self.learner.settings.answers == "graded"
+
     def replay(self, answers: Sequence[FinalAnswer]) -> None:
-        """Feed answers recorded in earlier segments into the learner (resume)."""
+        """Feed answers recorded in earlier segments into the learner (resume), each with its
+        grade when it has one."""
         for recorded in answers:
             self.learner.next_query()
-            self.learner.record(recorded.pair[0], recorded.pair[1], recorded.answer)
+            self._record(recorded.pair, recorded.answer, recorded.grade)
             self.answers.append(recorded)
         if answers:  # the screen starts where the session was: its weights and P(best)
             record = self.learner.snapshot(None, None, planned=self.protocol.comparisons)
@@ -95,6 +103,7 @@ class SessionRunner:
             0,
             0,
             after_s=comparisons_s,  # the session's time left counts the walk too
+            graded=self.graded,
         )
         self.driver.run(
             info,
@@ -129,7 +138,7 @@ class SessionRunner:
                 if result is not None:
                     break
                 attempt += 1
-            self._learn(number, (i, j), result.answer)
+            self._learn(number, (i, j), result.answer, result.grade)
             number += 1
         return self.outcome(completed=True)
 
@@ -148,17 +157,29 @@ class SessionRunner:
         length (the session's most, if the stopping rule ends it sooner the screen says so)."""
         return (self.most_comparisons - number) * self.protocol.timing.comparison_s
 
-    def _learn(self, number: int, pair: tuple[int, int], answer: Answer) -> None:
+    def _record(self, pair: tuple[int, int], answer: Answer, grade: int | None) -> None:
+        """The answer into the learner: a graded one by its grade (the graded likelihood, as
+        in ``prefex simulate``), a binary one as it is."""
+        if grade is None:
+            self.learner.record(pair[0], pair[1], answer)
+        else:
+            self.learner.record(pair[0], pair[1], None, grade=grade)
+
+    def _learn(
+        self, number: int, pair: tuple[int, int], answer: Answer, grade: int | None = None
+    ) -> None:
         """Update the belief, decide whether to stop, choose the next pair (while the person
         walks on), log all three."""
         failpoint(f"update:{number}")
         started = time.perf_counter()
-        self.learner.record(pair[0], pair[1], answer)
-        self.answers.append(FinalAnswer(number, pair, answer))
+        self._record(pair, answer, grade)
+        self.answers.append(FinalAnswer(number, pair, answer, grade))
         go_on = number < self.most_comparisons and self.stop_reason is None
         upcoming = self.learner.next_query() if go_on else None
         compute_ms = (time.perf_counter() - started) * 1e3
         record = self.learner.snapshot(upcoming, compute_ms, planned=self.protocol.comparisons)
+        if grade is not None:  # the file keeps the grade beside its sign
+            record = replace(record, grade=grade)
         self.driver.writer.learning(record, self.driver.time_ns())
         failpoint(f"learned:{number}")
         self._show(number, record)

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from ...answers import answer_words
 from ...records.features import FEATURE_LABELS, FEATURE_NAMES, FEATURE_UNITS
 from ..group import GroupMetrics
 from ..subject import SubjectMetrics
@@ -272,7 +273,7 @@ def _subject(s: SubjectMetrics) -> list[Block]:
                     (
                         str(c.comparison),
                         f"{c.pair[0]}, {c.pair[1]}",
-                        c.answer,
+                        answer_words(c.answer, c.grade),
                         cell(c.chosen_id),
                         cell(c.pr_a, 3),
                         cell(c.pr_b, 3),

@@ -383,7 +383,8 @@ class LearnerSettings:
     answers: str = key(
         "binary",
         Check(_answers, "binary, graded"),
-        "binary (A / B / about equal) or graded (five grades, graded.py)",
+        "binary (A / B / about equal) or graded (five grades, A clearly to B clearly: the keys "
+        "1 to 5 in a session; graded.py)",
         Listed.WHEN_SET,
     )
     seed: int = key(0, whole(0), "the learner's seed", Listed.NEVER)

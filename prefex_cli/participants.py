@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -205,6 +206,15 @@ class _SoftmaxParticipant:
         return self.model.answer(
             self.utility(trial_a), self.utility(trial_b), float(self._rng.random())
         )
+
+    def grade(self, trial_a: Trial, trial_b: Trial, draw: Callable[[float, float], int]) -> int:
+        """A graded answer (``learning.answers: graded``): ``draw(z, uniform)`` of the latent
+        preference z = beta (u_A - u_B - position bias) and the comparison's uniform draw (the
+        one :meth:`answer` would take), as ``prefex simulate`` grades (the session passes
+        learning/graded.py's ``draw_grade``, which this module does not import)."""
+        utility_a, utility_b = self.utility(trial_a), self.utility(trial_b)
+        z = self.beta * (utility_a - utility_b - self.model.position_bias)
+        return int(draw(float(z), float(self._rng.random())))
 
 
 class LinearParticipant(_SoftmaxParticipant):

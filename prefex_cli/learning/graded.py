@@ -14,9 +14,10 @@ with the documented thresholds c1 = GRADE_THRESHOLDS[0] = 0.5 and c2 = GRADE_THR
 2.0 (in units of z: "about equal" is most likely while |z| < 0.5, "clearly" once |z| > 2; a
 person of beta 5 says "clearly" for a utility gap above 0.4, more than the spread of a batch's
 utilities, 0.29). Sums to 1 for every z, symmetric (P(g | z) = P(-g | -z)). Simulated
-participants answer with the same model (participants.graded_answer), so the learner's
-likelihood is the true one in the simulation; the thresholds of real people are to be
-measured.
+participants answer with the same model (``draw_grade``: simulate/engine.py, and a simulated
+participant's ``grade`` in a session), so the learner's likelihood is the true one in the
+simulation; the thresholds of real people are to be measured. A person answers with the keys
+1 to 5 of the live screen (session/frontend.py GRADE_KEYS, docs/live-screen.md).
 
 The learner takes a graded answer by its sign into the strict-answer world (A, B, equal) where
 it must (the ideal-point family and the queries), and by its grade in the linear belief.

@@ -5,7 +5,9 @@ simulated participant (who gets the two trials they walked) or from the experime
 (A, B, =; in a graded session, ``learning.answers: graded``, the keys 1 to 5 for "A clearly"
 to "B clearly", frontend.GRADE_KEYS), and can be changed until the answer phase ends; an
 answer that comes after the window has run out opens it again for LATE_ANSWER_GRACE_S, so
-that it too can be changed. A validation round's answers stay binary.
+that it too can be changed. A validation round's answers stay binary. A simulated
+participant in a graded session grades by learning/graded.py's model (``draw_grade``), as in
+``prefex simulate``.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import dataclass
 from functools import partial
 
 from ..answers import Answer, answer_of_grade, answer_words
+from ..learning.graded import draw_grade
 from ..participants import Participant, Trial
 from ..profiles import TorqueProfile
 from ..protocol import TimingSpec
@@ -147,7 +150,13 @@ class ComparisonRunner:
 
         info = _info(plan, Phase.ANSWER, "off", 0.0, self.graded)
         if self.participant_for is not None:
-            take(self.participant_for(plan.number, plan.attempt).answer(trial_a, trial_b))
+            participant = self.participant_for(plan.number, plan.attempt)
+            grading = getattr(participant, "grade", None) if self.graded else None
+            if grading is not None:  # graded as prefex simulate grades (graded.draw_grade)
+                grade = int(grading(trial_a, trial_b, draw_grade))
+                take(answer_of_grade(grade), grade)
+            else:
+                take(participant.answer(trial_a, trial_b))
             result = driver.run(info, self.timing.answer_s, False, None)
         else:
             result = driver.run(

@@ -16,11 +16,12 @@ import pytest
 from rich.console import Console
 
 from prefex_cli.analysis.pipeline import analyze_paths
-from prefex_cli.answers import Answer
+from prefex_cli.answers import Answer, answer_of_grade
 from prefex_cli.batch import Batch
 from prefex_cli.cli.live import LiveDisplay, keys_line, learning_table
 from prefex_cli.errors import SessionAborted
 from prefex_cli.learning.fit import NO_PREFERENCE_MESSAGE
+from prefex_cli.learning.graded import draw_grade
 from prefex_cli.log.chain import read_chain
 from prefex_cli.log.inspect import inspect_file, inspection_lines
 from prefex_cli.log.reader import read_session
@@ -31,6 +32,7 @@ from prefex_cli.session.comparison import GRADED_ANSWER_PROMPT, LATE_ANSWER_PROM
 from prefex_cli.session.frontend import PhaseInfo, RecordingObserver, ScriptedKeys
 from prefex_cli.session.jobs import learner_for, run_session, run_validation
 from prefex_cli.session.options import SessionOptions
+from prefex_cli.session.parts import hidden_preference
 from prefex_cli.session.phases import refusal
 from prefex_cli.session.resume import prepare_resume
 from prefex_cli.session.settings import ParticipantKind
@@ -196,6 +198,31 @@ def test_a_resumed_graded_session_replays_the_grades(tmp_path: Path, graded: Pro
     assert replace(segment.learning[-1], compute_ms=0) == replace(final_full, compute_ms=0)
     assert [a.grade for a in read_chain(second).answers()] == [2, -1, -2, 1]
     assert resumed.preferred == full.preferred
+
+
+def test_a_simulated_participant_grades_as_prefex_simulate_does(
+    tmp_path: Path, graded: ProtocolSpec
+) -> None:
+    """sim:linear in a graded session: each grade is graded.draw_grade(z, u) of the person's
+    latent preference z = beta (u_A - u_B) and the comparison's own uniform draw."""
+    out = tmp_path / "sim.mcap"
+    settings = settings_for(graded, out)  # sim:linear, beta 5
+    run_session(settings)
+    data = read_session(out, telemetry=False)
+    batch = Batch.recorded(data.metadata.batch, data.metadata.seeds.batch or 0)
+    hidden = hidden_preference(settings.participant, graded)
+    w = np.asarray(hidden["weights"])
+    expected = []
+    for record in data.learning:
+        a, b = (batch.profiles[i] for i in record.pair)
+        z = 5.0 * float(
+            w @ graded.features.scale(a.vector()) - w @ graded.features.scale(b.vector())
+        )
+        seed = np.random.SeedSequence([settings.participant.seed, record.comparison, 0])
+        answers = np.random.SeedSequence(int(seed.generate_state(1)[0])).spawn(2)[1]
+        expected.append(draw_grade(z, float(np.random.default_rng(answers).random())))
+    assert [r.grade for r in data.learning] == expected
+    assert all(r.answer == answer_of_grade(g) for r, g in zip(data.learning, expected, strict=True))
 
 
 def test_the_validation_round_of_a_graded_session_stays_binary(

@@ -12,6 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import orjson
 import pytest
 from rich.console import Console
 
@@ -23,11 +24,13 @@ from prefex_cli.errors import SessionAborted
 from prefex_cli.learning.fit import NO_PREFERENCE_MESSAGE
 from prefex_cli.learning.graded import draw_grade
 from prefex_cli.log.chain import read_chain
+from prefex_cli.log.channels import EVENTS_TOPIC, LEARNING_TOPIC
 from prefex_cli.log.inspect import inspect_file, inspection_lines
 from prefex_cli.log.reader import read_session
+from prefex_cli.log.scan import scan_file
 from prefex_cli.protocol import ProtocolSpec, load_protocol
 from prefex_cli.records.events import AnswerChanged, AnswerTaken, EventData, Phase
-from prefex_cli.records.session import SessionData
+from prefex_cli.records.session import LearningRecord, SessionData
 from prefex_cli.session.comparison import GRADED_ANSWER_PROMPT, LATE_ANSWER_PROMPT
 from prefex_cli.session.frontend import PhaseInfo, RecordingObserver, ScriptedKeys
 from prefex_cli.session.jobs import learner_for, run_session, run_validation
@@ -36,6 +39,7 @@ from prefex_cli.session.parts import hidden_preference
 from prefex_cli.session.phases import refusal
 from prefex_cli.session.resume import prepare_resume
 from prefex_cli.session.settings import ParticipantKind
+from tests.support.schema_check import schema_errors
 
 from .conftest import settings_for
 
@@ -112,6 +116,20 @@ def test_a_graded_session_takes_the_keys_records_the_grades_and_learns_from_them
         AnswerChanged(1, Answer.A, Answer.A, pairs[0][0], 1, 2),
         AnswerChanged(4, Answer.B, Answer.B, pairs[3][1], -2, -1),
     ]
+
+    # every answer and learning message validates against the schema the file carries, and a
+    # record without the grade (a binary one, an older file's) reads as binary
+    scan = scan_file(out)
+    for channel in scan.channels.values():
+        if channel.topic in (EVENTS_TOPIC, LEARNING_TOPIC):
+            schema = json.loads(scan.schemas[channel.schema_id].data)
+            messages = [orjson.loads(payload) for _, payload in scan.messages[channel.topic]]
+            assert [e for m in messages for e in schema_errors(m, schema)] == []
+            assert any("grade" in (m["data"] if "kind" in m else m) for m in messages)
+    document = data.learning[0].to_json()
+    assert document["grade"] == 1
+    del document["grade"]
+    assert LearningRecord.from_json(document).grade is None
 
     # the screen: the answer as taken, "changed from" for grades, the prompt, the refusals
     assert [(a.answer, a.changed_from) for a in observer.answers] == [

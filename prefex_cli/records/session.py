@@ -13,7 +13,8 @@ import enum
 from dataclasses import field, replace
 from typing import TYPE_CHECKING, Any
 
-from ..answers import Answer
+from ..answers import GRADE_WORDS, Answer
+from ..errors import RecordError
 from .base import frozen
 from .events import AnswerChanged, AnswerTaken, Event, SessionEnd
 from .features import FEATURE_NAMES
@@ -299,7 +300,10 @@ class LearningRecord:
 
     @classmethod
     def from_json(cls, document: object, where: str = "learning record") -> LearningRecord:
-        return decode(cls, document, where)
+        record: LearningRecord = decode(cls, document, where)
+        if record.grade is not None and record.grade not in GRADE_WORDS:  # what a resume replays
+            raise RecordError(f"{where}.grade", "a grade of 2, 1, 0, -1 or -2", record.grade)
+        return record
 
     def to_json(self) -> dict[str, Any]:
         """The message; a field that is None is left out (it reads back as None), so every

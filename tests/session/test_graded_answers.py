@@ -20,7 +20,7 @@ from prefex_cli.analysis.pipeline import analyze_paths
 from prefex_cli.answers import Answer, answer_of_grade
 from prefex_cli.batch import Batch
 from prefex_cli.cli.live import LiveDisplay, keys_line, learning_table
-from prefex_cli.errors import SessionAborted
+from prefex_cli.errors import RecordError, SessionAborted
 from prefex_cli.learning.fit import NO_PREFERENCE_MESSAGE
 from prefex_cli.learning.graded import draw_grade
 from prefex_cli.log.chain import read_chain
@@ -345,4 +345,20 @@ def test_a_coin_flipper_is_told_on_the_screen_in_the_file_inspect_and_the_report
     assert subject["misfit"] == fit.message
     assert (
         html.escape(f"The learner warned: {fit.message}.") in (report / "report.html").read_text()
+    )
+
+
+def test_a_file_with_a_grade_out_of_range_is_refused_naming_the_field(
+    tmp_path: Path, graded: ProtocolSpec
+) -> None:
+    out = tmp_path / "g.mcap"
+    run_session(
+        settings_for(graded, out, ParticipantKind.INTERACTIVE),
+        keys=ScriptedKeys([answer_at(k, "1") for k in range(1, 5)]),
+    )
+    document = read_session(out, telemetry=False).learning[0].to_json()
+    with pytest.raises(RecordError) as refused:
+        LearningRecord.from_json({**document, "grade": 3}, "learning message 0")
+    assert str(refused.value) == (
+        "learning message 0.grade: expected a grade of 2, 1, 0, -1 or -2, got 3"
     )

@@ -5,6 +5,7 @@ inspect`` and in the report, for a scripted coin flipper."""
 
 from __future__ import annotations
 
+import csv
 import html
 import io
 import json
@@ -187,6 +188,8 @@ def test_a_graded_session_takes_the_keys_records_the_grades_and_learns_from_them
     ]
     page = (report / "report.html").read_text()
     assert all(f"<td>{words}</td>" in page for words in ("A (slightly)", "B (clearly)"))
+    with (report / "tables" / "comparisons.csv").open(newline="") as table:
+        assert [row["grade"] for row in csv.DictReader(table)] == ["1", "0", "-2", "-2"]
 
 
 def test_a_resumed_graded_session_replays_the_grades(tmp_path: Path, graded: ProtocolSpec) -> None:

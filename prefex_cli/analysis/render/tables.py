@@ -156,6 +156,7 @@ def _comparisons(subjects: Sequence[SubjectMetrics]) -> tuple[list[str], list[Ro
         "profile_a",
         "profile_b",
         "answer",
+        "grade",
         "chosen_id",
         "pr_a",
         "pr_b",
@@ -171,6 +172,7 @@ def _comparisons(subjects: Sequence[SubjectMetrics]) -> tuple[list[str], list[Ro
             c.pair[0],
             c.pair[1],
             c.answer,
+            c.grade,  # empty for a binary answer
             c.chosen_id,
             c.pr_a,
             c.pr_b,

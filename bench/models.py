@@ -15,9 +15,12 @@ one line of JSON.
                            [--cache DIR]
                            [--beta B] [--linear-prior P] [--beta-prior LOW,HIGH]
                            [--prior-samples M]
-                           [--acquisition SCHEDULE] [--quick]
+                           [--acquisition SCHEDULE] [--curve] [--quick]
 
 ``--quick``: 8 participants on seed 21, models linear and average (about 30 s).
+``--curve``: each row's JSON also holds ``curve``: top-1 and mean regret after every
+comparison 1..K, each ``[mean over seeds, standard error across seeds]`` (from the same
+traces: the learner records its pick after every answer, so the curve costs no extra runs).
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ from bench.studies import (
     calibration,
     cell,
     condition_traces,
+    finite,
     mixed_traces,
     over_seeds,
     pooled,
@@ -80,6 +84,9 @@ def _parse() -> argparse.Namespace:
     parser.add_argument(
         "--prior-samples", type=int, default=None, help="particles (default: the protocol's)"
     )
+    parser.add_argument(
+        "--curve", action="store_true", help="record top-1 and regret after every comparison"
+    )
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
     args.at = args.comparisons if args.at is None else args.at
@@ -88,7 +95,9 @@ def _parse() -> argparse.Namespace:
     return args
 
 
-def row(label: str, model: str, per_seed: dict[int, Traces], k: int) -> dict[str, Any]:
+def row(
+    label: str, model: str, per_seed: dict[int, Traces], k: int, curve: bool = False
+) -> dict[str, Any]:
     figures = over_seeds(per_seed, k)
     gap = worst_gap(calibration(pooled(per_seed), k))
     floor = calibrated_worst_gap(pooled(per_seed), k)
@@ -98,10 +107,20 @@ def row(label: str, model: str, per_seed: dict[int, Traces], k: int) -> dict[str
         f"{cell(figures['misfit'])} |",
         flush=True,
     )
-    return {name: {"mean": v[0], "se": v[1]} for name, v in figures.items()} | {
-        "calibration_worst_gap": gap,
-        "calibrated_worst_gap_95": floor,
-    }
+    result: dict[str, Any] = {name: {"mean": v[0], "se": v[1]} for name, v in figures.items()}
+    result |= {"calibration_worst_gap": gap, "calibrated_worst_gap_95": floor}
+    if curve:
+        result["curve"] = per_comparison(per_seed)
+    return result
+
+
+def per_comparison(per_seed: dict[int, Traces]) -> dict[str, list[list[float]]]:
+    """Top-1 and mean regret after each comparison 1..K: [mean, standard error] across seeds."""
+    comparisons = min(len(trace.top1) for traces in per_seed.values() for trace in traces)
+    points = [over_seeds(per_seed, k) for k in range(1, comparisons + 1)]
+    curve = {name: [list(point[name]) for point in points] for name in ("top1", "regret")}
+    finite_curve: dict[str, list[list[float]]] = finite(curve)
+    return finite_curve
 
 
 def main() -> None:
@@ -142,7 +161,9 @@ def main() -> None:
         for key in args.conditions.split(","):
             condition = CONDITIONS[key]
             runs[key] = condition_traces(base, condition, seeds, args.cache, lambda _: None)
-            results.setdefault(key, {})[model] = row(condition.label, model, runs[key], args.at)
+            results.setdefault(key, {})[model] = row(
+                condition.label, model, runs[key], args.at, args.curve
+            )
         if "linear_inferred" in runs and "ideal_inferred" in runs:
             mixed = {
                 seed: mixed_traces(
@@ -151,7 +172,7 @@ def main() -> None:
                 for seed in seeds
             }
             results.setdefault("mixed_inferred", {})[model] = row(
-                MIXED_LABEL, model, mixed, args.at
+                MIXED_LABEL, model, mixed, args.at, args.curve
             )
     print(f"\ntotal {time.perf_counter() - started:.0f} s")
     print(json.dumps({"seeds": seeds, "participants": args.participants, "results": results}))

@@ -19,6 +19,9 @@ A result file is JSON with these keys:
 - ``provenance`` (optional): where the figures were taken from when not by ``record`` (the
   results measured before result files existed were taken from the runs' printed output as
   the README of that time recorded them, and say so).
+
+A section also embeds the plots drawn from its result file (bench/plots.py: the images in
+docs/images/evaluation/, drawn by docs/generate.py from the result files only).
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+from bench.plots import embeds
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "bench" / "results"
@@ -82,8 +87,9 @@ def record(name: str, command: list[str]) -> Path:
         "prefex": f"{__version__} at {commit}",
         "figures": json.loads(lines[-1]),
     }
-    if "order" in previous:
-        result["order"] = previous["order"]
+    for key in ("order", "list_figures"):  # how the page shows the file, not what it measured
+        if key in previous:
+            result[key] = previous[key]
     RESULTS.mkdir(exist_ok=True)
     path.write_text(json.dumps(result, indent=2) + "\n")
     print(f"recorded {path.relative_to(REPO)}")
@@ -124,6 +130,9 @@ def _section(name: str, result: dict[str, Any]) -> list[str]:
         lines += _table(table["columns"], table["rows"])
     elif result.get("list_figures", True):
         lines += _table(["figure", "value"], [[k, v] for k, v in _flat(result["figures"])])
+    plots = embeds(name)
+    if plots:
+        lines += ["", *plots[:-1]]
     how = f"Measured by `{result['command']}` on {result['date']}"
     details = "; prefex ".join(str(result[key]) for key in ("machine", "prefex") if key in result)
     how += f" ({details})." if details else "."

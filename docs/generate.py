@@ -13,7 +13,11 @@
   (the comment at that key in protocols/ramella2024.yaml, the commented paper protocol); a
   ``learning`` key's range and meaning come from its declaration (learning/settings.py).
 - ``evaluation.md``: the tables of the committed result files in bench/results/
-  (bench/results.py renders them).
+  (bench/results.py renders them), and its plots ``images/evaluation/*.svg``, drawn from the
+  same files (bench/plots.py). ``--check`` does not draw them (plot bytes differ between
+  matplotlib versions): it checks that every plot exists and that
+  ``images/evaluation/plots.json``, written with them, holds exactly the series the result
+  files give now.
 
 tests/test_docs.py runs ``--check``, so a change of a command, a key or a result that leaves
 its page behind fails the tests.
@@ -32,7 +36,8 @@ sys.path.insert(0, str(REPO))
 
 import typer  # noqa: E402
 
-from bench.results import render_evaluation  # noqa: E402
+from bench.plots import PlotInputError, stale_plots, write_plots  # noqa: E402
+from bench.results import load_results, render_evaluation  # noqa: E402
 from prefex_cli.cli.app import app  # noqa: E402
 from prefex_cli.learning.settings import learning_keys  # noqa: E402
 from prefex_cli.protocol import protocol_from_text  # noqa: E402
@@ -219,9 +224,19 @@ def main(argv: list[str]) -> int:
         else:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text, encoding="utf-8")
+    results = dict(load_results())
+    try:
+        plots = stale_plots(results) if "--check" in argv else []
+        if "--check" not in argv:
+            write_plots(results)
+    except PlotInputError as error:
+        print(f"Error: {error}")
+        return 1
     for name in stale:
         print(f"docs/{name} is not what the code gives: run python docs/generate.py")
-    return 1 if stale else 0
+    for line in plots:
+        print(line)
+    return 1 if stale or plots else 0
 
 
 if __name__ == "__main__":

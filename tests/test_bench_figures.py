@@ -57,3 +57,40 @@ def test_the_fit_threshold_is_tuned_with_two_standard_errors_of_margin() -> None
     # 1,000 people: 8.2 % + 2 x 0.87 % = 9.9 % passes, 8.3 % + 1.74 % = 10.04 % does not
     assert tuned_threshold(np.arange(1000.0)) == 918.0
     assert tuned_threshold(np.zeros(10)) == float("inf")  # everyone flagged at any threshold
+
+
+def _trace(index: int, top1: list[bool], regret: list[float]) -> ParticipantTrace:
+    ones = np.ones(len(top1))
+    return ParticipantTrace(
+        index=index,
+        alignment=ones,
+        top1=np.array(top1),
+        regret=np.array(regret),
+        repeated=np.zeros(len(top1), dtype=bool),
+        update_ms=ones,
+        query_ms=ones,
+        p_best_preferred=ones / 2,
+        expected_regret=ones,
+        misfit=np.zeros(len(top1), dtype=bool),
+        bayes_factor=ones,
+        preference="linear",
+        stopped_at=len(top1),
+        linear_fit=1.0,
+    )
+
+
+def test_the_curve_is_each_comparisons_mean_and_standard_error_across_seeds() -> None:
+    from bench.models import per_comparison
+
+    per_seed: dict[int, tuple[ParticipantTrace, ...]] = {
+        1: (_trace(0, [False, True], [0.4, 0.1]), _trace(1, [False, False], [0.2, 0.3])),
+        2: (_trace(0, [True, True], [0.0, 0.0]), _trace(1, [False, True], [0.2, 0.0])),
+    }
+    curve = per_comparison(per_seed)
+    # top-1 per seed: (0, 0.5) after the first comparison, (0.5, 1) after the second; two
+    # seeds half a unit apart have a standard error of 0.5 / 2 = 0.25 (sd 0.354 / sqrt 2)
+    assert np.allclose(curve["top1"], [[0.25, 0.25], [0.75, 0.25]], atol=1e-12)
+    # regret per seed: (0.3, 0.1) then (0.2, 0.0): means 0.2 and 0.1, standard error 0.1
+    assert np.allclose(curve["regret"], [[0.2, 0.1], [0.1, 0.1]], atol=1e-12)
+    one_seed = per_comparison({1: per_seed[1]})
+    assert one_seed["top1"] == [[0.0, None], [0.5, None]]  # one seed: no standard error

@@ -4,13 +4,18 @@ the examples in the pages do what their text says."""
 
 from __future__ import annotations
 
+import copy
+import json
 import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
+import pytest
 import yaml
 
+from bench.plots import IMAGES, PLOTS, PlotInputError, inputs, stale_plots, write_plots
 from bench.results import load_results, numbers_in
 from prefex_cli.learning.schedule import FIXED_BETA_SCHEDULE, AcquisitionSchedule
 from prefex_cli.protocol import load_protocol
@@ -49,6 +54,120 @@ def test_every_figure_on_the_evaluation_page_is_in_a_result_file() -> None:
     shown = re.findall(r"(?<![\w.])\d+(?:[.,]\d+)*(?![\w])", text)
     missing = sorted({number for number in shown if number not in known})
     assert missing == []
+
+
+def _figure(results: dict[str, Any], source: str, *path: str) -> Any:
+    value = results[source]
+    for key in path:
+        value = value[key]
+    return value
+
+
+def test_every_plot_on_the_evaluation_page_exists_and_names_its_result_files() -> None:
+    text = page("evaluation.md")
+    embedded = re.findall(r"!\[[^\]]*\]\((images/evaluation/[^)]+)\)", text)
+    assert sorted(embedded) == sorted(f"images/evaluation/{plot.name}.svg" for plot in PLOTS)
+    for plot in PLOTS:
+        assert (IMAGES / f"{plot.name}.svg").is_file(), plot.name
+        (caption,) = re.findall(rf"{plot.name}\.svg\)\n\n\*(.*)\*\n", text)
+        for source in plot.sources:
+            assert f"`bench/results/{source}.json`" in caption, plot.name
+
+
+def test_every_plot_series_is_the_figure_at_its_path_in_its_result_file() -> None:
+    """plots.json, written with the SVGs, against the result files read here directly."""
+    drawn = json.loads((IMAGES / "plots.json").read_text())["plots"]
+    assert sorted(drawn) == sorted(plot.name for plot in PLOTS)
+    files = {
+        path.stem: json.loads(path.read_text()) for path in (REPO / "bench/results").glob("*.json")
+    }
+    for plot in PLOTS:
+        assert drawn[plot.name]["sources"] == [f"bench/results/{s}.json" for s in plot.sources]
+        assert drawn[plot.name]["series"], plot.name
+        for role, series in drawn[plot.name]["series"].items():
+            assert series["source"] in plot.sources, (plot.name, role)
+            value = _figure(files, series["source"], *series["path"])
+            assert series["value"] == value, (plot.name, role)
+
+
+def _perturbed(results: dict[str, Any], source: str, *path: str) -> dict[str, Any]:
+    changed = copy.deepcopy(results)
+    *parents, last = path
+    holder = _figure(changed, source, *parents)
+    value = holder[last]
+    holder[last] = [value[0] + 0.001, *value[1:]] if isinstance(value, list) else value + 0.001
+    return changed
+
+
+@pytest.mark.parametrize(
+    ("source", "path", "stale"),
+    [
+        (
+            "no_preference-report",
+            ("calibration_linear5", "prior_0.5", "participants"),
+            "reliability",
+        ),
+        ("no_preference-report", ("linear5", "prior_0", "auto_top1"), "stopping"),
+        ("stopping", ("beta_known", "top1"), "stopping"),
+        ("sweep", ("mixed_top1_after_30",), "sweep"),
+        ("damage", ("flips",), None),
+    ],
+)
+def test_a_changed_result_figure_leaves_the_plots_drawn_from_it_stale(
+    source: str, path: tuple[str, ...], stale: str | None
+) -> None:
+    results = dict(load_results())
+    assert stale_plots(results) == []
+    found = stale_plots(_perturbed(results, source, "figures", *path))
+    if stale is None:
+        assert found == []
+        return
+    sources = ", ".join(
+        f"bench/results/{s}.json" for s in next(p for p in PLOTS if p.name == stale).sources
+    )
+    assert found == [
+        f"docs/images/evaluation/{stale}.svg was drawn from other figures than {sources} hold "
+        "now: run python docs/generate.py"
+    ]
+
+
+def test_a_changed_point_of_the_curve_leaves_its_plot_stale() -> None:
+    results = dict(load_results())
+    curve = ("figures", "results", "ideal_inferred", "ideal", "curve", "top1")
+    changed = copy.deepcopy(results)
+    _figure(changed, "models-curve", *curve)[11][0] += 0.001
+    assert [line.split(" ")[0] for line in stale_plots(changed)] == [
+        "docs/images/evaluation/models-curve.svg"
+    ]
+
+
+def test_a_result_file_without_a_plotted_figure_is_one_line_naming_it() -> None:
+    results = copy.deepcopy(dict(load_results()))
+    del results["sweep"]["figures"]["linear"]["interval"]
+    plot = next(plot for plot in PLOTS if plot.name == "sweep")
+    with pytest.raises(PlotInputError) as error:
+        inputs(plot, results)
+    assert str(error.value) == (
+        "bench/results/sweep.json has no figures.linear.interval: bench/plots.py reads it"
+    )
+
+
+def test_the_plots_are_drawn_from_the_result_files_the_same_twice(tmp_path: Path) -> None:
+    results = dict(load_results())
+    first = write_plots(results, tmp_path / "a")
+    second = write_plots(results, tmp_path / "b")
+    assert [path.name for path in first] == [f"{plot.name}.svg" for plot in PLOTS]
+    for one, two in zip(first, second, strict=True):
+        text = one.read_text()
+        assert one.read_bytes() == two.read_bytes(), one.name
+        assert "<dc:date>" not in text
+    assert stale_plots(results, tmp_path / "a") == []
+    sweep = (tmp_path / "a" / "sweep.svg").read_text()  # svg.fonttype none: text stays text
+    assert "Source: bench/results/sweep.json" in sweep
+    (tmp_path / "a" / "sweep.svg").unlink()
+    assert stale_plots(results, tmp_path / "a") == [
+        f"{tmp_path / 'a'}/sweep.svg is missing: run python docs/generate.py"
+    ]
 
 
 def test_no_page_docstring_or_message_points_outside_the_repository() -> None:

@@ -1,6 +1,6 @@
 """Result files: what a bench or study measured, kept in bench/results/, rendered into the docs.
 
-    python -m bench.results record NAME -- python -m bench.learning --jobs 2
+    python -m bench.results record NAME -- python -m bench.studies.learning --jobs 2
 
 runs the command, takes the JSON line it ends with (every bench prints its figures so), and
 writes ``bench/results/NAME.json``: the command, the date, the machine, the prefex version and

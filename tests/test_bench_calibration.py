@@ -1,4 +1,4 @@
-"""bench/calibration.py: the recalibration slope, Hosmer-Lemeshow and the bootstrap bins."""
+"""bench/studies/calibration.py: the recalibration slope, Hosmer-Lemeshow and the bootstrap bins."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from bench.calibration import calibration_report, chi2_sf, hosmer_lemeshow, recalibration
+from bench.studies.calibration import calibration_report, chi2_sf, hosmer_lemeshow, recalibration
 
 
 def test_chi_square_tail_against_known_quantiles() -> None:

@@ -1,11 +1,12 @@
-"""bench/studies.py's floor for the calibration gap, and bench/fit_power.py's tuned threshold."""
+"""The studies' floor for the calibration gap (bench/studies/common.py) and the tuned threshold
+(bench/studies/fit_power.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from bench.studies import calibrated_worst_gap
+from bench.studies.common import calibrated_worst_gap
 from prefex_cli.simulate import ParticipantTrace
 
 
@@ -49,7 +50,7 @@ def test_more_bins_raise_the_floor_and_small_bins_are_left_out() -> None:
 
 
 def test_the_fit_threshold_is_tuned_with_two_standard_errors_of_margin() -> None:
-    from bench.fit_power import tuned_threshold
+    from bench.studies.fit_power import tuned_threshold
 
     # 100 distinct log factors 0..99, flagged at >= t: t = 95 flags 5 %, and 0.05 + 2 x
     # sqrt(0.05 x 0.95 / 100) = 0.094 <= 0.10; t = 94 flags 6 %: 0.06 + 0.047 = 0.107 > 0.10

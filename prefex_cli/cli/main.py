@@ -5,8 +5,8 @@ Each command module (``cli/<name>_cmd.py``) adds its commands with ``register(ap
 command it runs and lists the others by their one-line help (:data:`COMMANDS`) without
 importing them, because importing every command module (the learner, numpy, the session
 machinery, matplotlib's friends) takes about 0.4 s, which ``prefex --help`` and ``prefex
-protocol check`` would pay on every run (bench/startup.py measures the budgets). That is the
-whole pattern: a stand-in command that only carries the listed help, plain typer otherwise.
+protocol check`` would pay on every run (bench/performance/startup.py measures the budgets). That is
+the whole pattern: a stand-in command that only carries the listed help, plain typer otherwise.
 The app the tests drive in process (``cli/app.py``) has every command loaded.
 """
 

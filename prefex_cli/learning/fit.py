@@ -10,8 +10,8 @@ flagged; its check reports which family the answers favour.
 
 MISFIT_BAYES_FACTOR is the lowest threshold whose false-alarm rate on linear participants stays
 within 10 % with a margin of two standard errors on the tuning seeds (``python -m
-bench.tuning``: 5.8 % of linear and 16.7 % of ideal-point participants flagged after 12
-comparisons); ``python -m bench.learning`` measures the rates on the report seeds. Twelve
+bench.studies.tuning``: 5.8 % of linear and 16.7 % of ideal-point participants flagged after 12
+comparisons); ``python -m bench.studies.learning`` measures the rates on the report seeds. Twelve
 answers carry little evidence about the family: a warning is a reason to look, and its absence
 is no proof of fit (README, "How the learner works").
 
@@ -34,9 +34,9 @@ import numpy as np
 
 from .models import LearningModel
 
-MISFIT_BAYES_FACTOR = 2.0  # bench/tuning.py
+MISFIT_BAYES_FACTOR = 2.0  # bench/studies/tuning.py
 #: Flag "no consistent preference" when the Bayes factor Z0 / Z of no preference against the
-#: model in use is at least this (bench/no_preference.py; independent of the prior pi0).
+#: model in use is at least this (bench/studies/no_preference.py; independent of the prior pi0).
 NO_PREFERENCE_BAYES_FACTOR = 2.0
 NO_PREFERENCE_MESSAGE = "these answers do not show a consistent preference"
 #: Flag an order effect when |E[b]| >= ORDER_BIAS_FLAG and |E[b]| >= 2 sd(b) (docs/learner.md).

@@ -23,8 +23,8 @@ covering q's central 95 % instead would have a much larger spread than q (q is p
 long tails).
 With few participants the boxes stay uncertain and q stays wide (about the default after 10
 people); with many it closes around the betas the people have (two sets of 80 simulated people
-of beta 5: [3.1, 7.8] and [2.8, 13], bench/population.py); a population of mixed betas keeps it
-as wide as they are. It is a prior: the learner still infers each person's beta from it.
+of beta 5: [3.1, 7.8] and [2.8, 13], bench/studies/population.py); a population of mixed betas keeps
+it as wide as they are. It is a prior: the learner still infers each person's beta from it.
 """
 
 from __future__ import annotations

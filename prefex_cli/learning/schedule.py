@@ -18,8 +18,8 @@ name is a one-stage schedule, so every acquisition name is a schedule.
   (the expected-alignment family needs the linear weights).
 
 How each choice was measured (the seeds it was chosen on, the seeds it was checked on, and
-the figures) is in the README's measured-performance section; ``python -m bench.acquisitions``
-prints them.
+the figures) is in the README's measured-performance section; ``python -m
+bench.studies.acquisitions`` prints them.
 """
 
 from __future__ import annotations

@@ -357,7 +357,7 @@ class LearnerSettings:
         MISFIT_BAYES_FACTOR,
         in_range(*FIT_THRESHOLD_RANGE),
         "the Bayes factor at which the fit check warns (the default was tuned for the default "
-        "pairs; bench.fit_power --tune-on tunes one for other schedules)",
+        "pairs; bench.studies.fit_power --tune-on tunes one for other schedules)",
     )
     no_preference: float = key(
         0.0,

@@ -11,13 +11,13 @@ and at the latest after ``max_comparisons`` (None: the protocol's ``comparisons`
 threshold (``stop: none``, the default) every planned comparison is walked. ``stop: auto`` is
 AUTO_STOP, the rule of a grid of 126 one-threshold rules that reaches fixed-12's top-1 and
 regret with linear people (beta known and inferred) in the fewest comparisons on average,
-chosen on the tuning seeds; ``python -m bench.learning`` prints the trade-off on the report
+chosen on the tuning seeds; ``python -m bench.studies.learning`` prints the trade-off on the report
 seeds (README "How the learner works"). It saves little: with 12 noisy answers few people are
 clear early, so a rule that keeps top-1 stops early for some and walks on for others. Wider
 searches on the same seeds save about half a comparison more and no more: both thresholds
-together (``python -m bench.tuning``, 27,675 rules) and rules on the value of the next answer
-(value.py, ``python -m bench.stop_value``); neither reaches the issue's 10 comparisons, so
-AUTO_STOP is still the earlier choice.
+together (``python -m bench.studies.tuning``, 27,675 rules) and rules on the value of the next
+answer (value.py, ``python -m bench.studies.stop_value``); neither reaches the issue's 10
+comparisons, so AUTO_STOP is still the earlier choice.
 
 With the no-preference component on (``learning.no_preference``, nopreference.py), no rule
 ends a session early while P(no preference | answers) >= NO_PREFERENCE_STOP: a belief that the
@@ -33,7 +33,7 @@ from typing import Any
 from ..errors import InvalidSetting
 
 MAX_COMPARISONS = 100
-#: No early stop while P(no preference) is at least this (bench/no_preference.py).
+#: No early stop while P(no preference) is at least this (bench/studies/no_preference.py).
 NO_PREFERENCE_STOP = 0.05
 
 
@@ -176,13 +176,13 @@ def _check_whole(name: str, value: object, low: int, high: int) -> None:
 
 NO_STOP = StopRule()
 #: ``stop: auto`` (measured: README, "How the learner works").
-AUTO_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=16)  # bench/tuning.py
+AUTO_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=16)  # bench/studies/tuning.py
 #: A rule whose 90th percentile is its stated maximum of 14 (docs/learner.md, "A plannable
 #: day": as good as fixed 12 on the tuning seeds, within a standard error of it on the report
 #: seeds): set it as a learning.stop mapping.
 PLANNABLE_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=14)
 #: Measured comparisons walked (median, 90th percentile, maximum, where measured).
-_MEASURED_ON = "120 simulated linear people of beta 5, beta inferred, bench.no_preference"
+_MEASURED_ON = "120 simulated linear people of beta 5, beta inferred, bench.studies.no_preference"
 MEASURED_LENGTHS: dict[StopRule, tuple[float, float, float, str]] = {
     AUTO_STOP: (10.5, 16, 16, _MEASURED_ON),
     PLANNABLE_STOP: (10.5, 14, 14, _MEASURED_ON),

@@ -1,6 +1,6 @@
 """The ``prefex`` app: every command listed with its own one-line help, the same listing
 whether the commands are loaded or stand in, and the process loading the command it runs.
-(How long start-up takes is bench/startup.py's, against its budgets, not a test's.)"""
+(How long start-up takes is bench/performance/startup.py's, against its budgets, not a test's.)"""
 
 from __future__ import annotations
 

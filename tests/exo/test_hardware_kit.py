@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.hardware_loop import run as run_hardware_loop
+from bench.performance.hardware_loop import run as run_hardware_loop
 from prefex_cli.clock import RealClock, VirtualClock
 from prefex_cli.errors import DeviceError, UsageError
 from prefex_cli.exo.device import DeviceSpec, LinkState

@@ -156,8 +156,8 @@ def test_the_hello_is_due_within_its_deadline() -> None:
 def test_a_flood_jams_neither_a_new_host_nor_a_live_session() -> None:
     """200 silent and 20 slowloris connections, each reopened as soon as the device sheds it.
     Before the budget (4 handshakes at a time, 2 s each) at most 2 of 20 honest handshakes got
-    in; now at least 19 must, within the host's 5 s here (bench/flood.py measures the 1 s
-    figure), and a live session's heartbeats never let the watchdog fire.
+    in; now at least 19 must, within the host's 5 s here (bench/performance/flood.py measures the 1
+    s figure), and a live session's heartbeats never let the watchdog fire.
 
     Device, flood and host each run in a process of their own, as they are three machines:
     in one process the flood's thread took the interpreter lock from the host's link thread,

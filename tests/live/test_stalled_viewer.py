@@ -18,8 +18,8 @@ from tests.support.live_rig import run_rig
 RUN_S = 2.0
 #: Tick lateness on a shared machine moves with the others' work (the suite runs 3 workers on 2
 #: cores): the median of the best runs must agree within MEDIAN_MS, their p99 within P99_MS. A
-#: viewer that held up the session's thread would cost a tick tens of ms; bench/foxglove.py
-#: measures the difference finely (0.045 ms at p99).
+#: viewer that held up the session's thread would cost a tick tens of ms;
+#: bench/performance/foxglove.py measures the difference finely (0.045 ms at p99).
 MEDIAN_MS = 1.0
 P99_MS = 5.0
 

@@ -1,4 +1,4 @@
-"""A flood of clients without the key, for the pre-authentication tests and bench/flood.py.
+"""A flood of clients without the key, for the pre-authentication tests and the flood bench.
 
 ``silent`` connections open and never send; ``slowloris`` ones send a HELLO one byte a second
 (a valid magic, then bytes that will never carry a valid tag). Every connection the device

@@ -1,5 +1,5 @@
 """A real-time session loop with or without a live view: the rig of the stalled-viewer test and
-of bench/foxglove.py.
+of bench/performance/foxglove.py.
 
 The simulated exoskeleton ticks at 500 Hz on its RealTimeDriver (the controller path whose
 lateness is measured: wall time a tick's command was computed minus its nominal time) while

@@ -22,7 +22,7 @@ Then the calibration of the default learner's claims on linear5 pooled (calibrat
 Mean over seeds (standard error across seeds). Writes its figures as JSON to
 bench/results/no_preference-<date>.json.
 
-    python -m bench.no_preference [--seeds 21,22] [--participants 40] [--jobs 1]
+    python -m bench.studies.no_preference [--seeds 21,22] [--participants 40] [--jobs 1]
                                   [--conditions random,linear5,...] [--cache DIR] [--quick]
 """
 
@@ -43,8 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from bench.calibration import calibration_report, print_reliability
-from bench.studies import TUNING_SEEDS, Traces, finite, mean_se, run_traces
+from bench.studies.calibration import calibration_report, print_reliability
+from bench.studies.common import TUNING_SEEDS, Traces, finite, mean_se, run_traces
 from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, NO_PREFERENCE_BAYES_FACTOR
 from prefex_cli.learning.stopping import AUTO_STOP, NO_PREFERENCE_STOP, NO_STOP, StopRule
 from prefex_cli.protocol import load_protocol
@@ -54,8 +54,8 @@ COMPARISONS = 12
 REFERENCE_PRIOR = 0.5
 PRIORS = (0.0, 0.5, 0.7, 0.8, 0.9)
 Z_THRESHOLDS = (1.5, 2.0, 2.5)
-RESULTS = Path(__file__).parent / "results"
-PROTOCOL = Path(__file__).parent.parent / "prefex_cli" / "protocols" / "ramella2024.yaml"
+RESULTS = Path(__file__).parents[1] / "results"
+PROTOCOL = Path(__file__).parents[2] / "prefex_cli" / "protocols" / "ramella2024.yaml"
 CONDITIONS: dict[str, dict[str, Any]] = {
     "random": {"beta": 1e-6},
     "linear5": {"beta": 5.0},
@@ -64,7 +64,7 @@ CONDITIONS: dict[str, dict[str, Any]] = {
     "bias1": {"beta": 5.0, "position_bias": 1.0},
     "ideal": {"beta": 5.0, "preference": "ideal"},
     # beta known (5): log Z0 / Z is then the Neyman-Pearson statistic of "a coin-flipper"
-    # against "a linear person of beta 5" on the pairs asked (bench/fit_power.py's argument)
+    # against "a linear person of beta 5" on the pairs asked (bench/studies/fit_power.py's argument)
     "random_known": {"beta": 1e-6, "model_beta": 5.0},
     "linear5_known": {"beta": 5.0, "model_beta": 5.0},
     # the learner infers an order bias (learning.order_bias: ORDER_BIAS, belief.py)
@@ -109,8 +109,8 @@ def stop_outcome(
     claimed: np.ndarray,
     guard: float = NO_PREFERENCE_STOP,
 ) -> tuple[int, bool, float]:
-    """(comparisons walked, top-1, regret) under ``rule`` (bench.learning's stop_outcome) with
-    the no-preference guard at ``guard`` (stopping.py's NO_PREFERENCE_STOP by default)."""
+    """(comparisons walked, top-1, regret) under ``rule`` (bench.studies.learning's stop_outcome)
+    with the no-preference guard at ``guard`` (stopping.py's NO_PREFERENCE_STOP by default)."""
     limit = rule.limit(COMPARISONS)
     for k in range(1, len(trace.top1) + 1):
         decision = rule.decide(
@@ -147,7 +147,7 @@ def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
             "flag_family": float(family),
             "flag_no_preference": float(nopref),
             "flag_no_preference_or_family": float(nopref or family),
-            # the recorded misfit column; bench.studies.run_traces recomputes it from the
+            # the recorded misfit column; bench.studies.common.run_traces recomputes it from the
             # family Bayes factor (reflagged), so it is the family flag, not the order flag
             "flag_runtime": float(trace.misfit[k]),
         }
@@ -255,7 +255,7 @@ def main() -> None:
             ))  # fmt: skip
         results["calibration_linear5"] = calibrations
     document = {
-        "command": "python -m bench.no_preference " + " ".join(sys.argv[1:]),
+        "command": "python -m bench.studies.no_preference " + " ".join(sys.argv[1:]),
         "seeds": seeds,
         "participants_per_seed": args.participants,
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),

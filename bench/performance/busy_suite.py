@@ -1,7 +1,7 @@
 """The test suite on a busy machine: the whole suite, several times in a row, with CPU-bound
 processes running beside it (as a developer's or a CI machine often is).
 
-    python -m bench.busy_suite [--runs 3] [--burners 2] [--quick]
+    python -m bench.performance.busy_suite [--runs 3] [--burners 2] [--quick]
 
 Each run's outcome and wall time is printed, with the short summary's FAILED and ERROR lines
 (which tests, and their first error line); the last line is one JSON object with them.
@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _burn() -> None:

@@ -6,8 +6,8 @@ host are on the same machine clock, and latency = receipt - sample time needs no
 estimate (the estimate's error is reported beside it). The host reads telemetry every 100 ms
 as a session does. Targets (issue 6): median <= 20 ms, p99 <= 50 ms, no sample lost.
 
-    python -m bench.link            # 10 minutes
-    python -m bench.link --quick    # 20 s
+    python -m bench.performance.link            # 10 minutes
+    python -m bench.performance.link --quick    # 20 s
 
 Prints a table, then one line of JSON.
 """

@@ -16,7 +16,7 @@ Printed per target: comparisons answered across the segments, the segments, the 
 commanded in the validation file against the limit, telemetry samples missing from it, the
 wall time, and for a served device the loop lateness line `exo serve` logs when it stops.
 
-    python -m bench.device_day --quick      # 2 comparisons of 1 s trials instead of 4 of 3 s
+    python -m bench.performance.device_day --quick  # 2 comparisons of 1 s trials, not 4 of 3 s
 """
 
 from __future__ import annotations

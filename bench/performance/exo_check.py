@@ -1,8 +1,9 @@
 """``prefex exo check`` against the reference device and every planted fault: verdicts, times.
 
-    python -m bench.exo_check            # the reference in full (the 60 s target) and --quick,
-                                         # then each fault of tests/support/faulty_device.py
-    python -m bench.exo_check --quick    # --quick only
+    python -m bench.performance.exo_check          # the reference in full (the 60 s target)
+                                                   # and --quick, then each fault of
+                                                   # tests/support/faulty_device.py
+    python -m bench.performance.exo_check --quick  # --quick only
 
 Each device is a real process on loopback (``prefex exo serve``, or the reference device with
 one fault switched on); each check is the ``prefex exo check`` command itself, timed from its

@@ -12,8 +12,8 @@ tests/exo/test_preauth.py runs the same three. It measures (issue 17's targets):
    and for comparison the same without it: the largest gap between heartbeats as the device
    received them never reaches the 300 ms watchdog (before the budget: 107 ms under flood).
 
-    python -m bench.flood            # 60 s session under flood, 20 s quiet
-    python -m bench.flood --quick    # 10 s and 5 s
+    python -m bench.performance.flood            # 60 s session under flood, 20 s quiet
+    python -m bench.performance.flood --quick    # 10 s and 5 s
 
 Prints a table, then one line of JSON.
 """

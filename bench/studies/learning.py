@@ -1,7 +1,7 @@
 """Learning benchmark: the default learner on the report seeds, on linear and ideal-point people.
 
-Every setting of the learner was chosen on the tuning seeds (bench/studies.py TUNING_SEEDS,
-``python -m bench.models``); this reports on REPORT_SEEDS, ten seeds no choice looked at,
+Every setting of the learner was chosen on the tuning seeds (bench/studies/common.py TUNING_SEEDS,
+``python -m bench.studies.models``); this reports on REPORT_SEEDS, ten seeds no choice looked at,
 200 participants each, true beta 5, and prints the mean over the seeds (standard error across
 seeds) of each seed's figure:
 
@@ -11,11 +11,11 @@ seeds) of each seed's figure:
 2. The targets after 12 comparisons, for the default learner (the protocol's ``learning``
    section: ``model: auto``) and for the linear model (the learner before this one) on the
    same participants: linear people with beta known and inferred, ideal-point people
-   (beta inferred), and half of each (assembled from those two runs, bench/studies.py).
+   (beta inferred), and half of each (assembled from those two runs, bench/studies/common.py).
 3. Calibration: per P(best) bin, the mean P(best) the learner claims for its preferred profile
    against the share of those participants for whom it is the true best, with that share's
    binomial standard error; bins of at least 30 participants must agree within 0.07. Then
-   the tests that can fail (bench/calibration.py): the logistic recalibration slope with its
+   the tests that can fail (bench/studies/calibration.py): the logistic recalibration slope with its
    95 % interval, the Hosmer-Lemeshow p, and the reliability diagram with bootstrap intervals.
 4. The fit check of the linear model: the share of participants whose answers it flags after
    12 comparisons, among linear people (false alarms), among ideal-point people a linear
@@ -30,7 +30,7 @@ seeds) of each seed's figure:
 
 Ends with one line of JSON. ``--quick``: 8 participants on two report seeds, short speed runs.
 
-    python -m bench.learning [--quick] [--participants N] [--seeds 101,...] [--jobs J]
+    python -m bench.studies.learning [--quick] [--participants N] [--seeds 101,...] [--jobs J]
                              [--cache DIR]
 """
 
@@ -50,8 +50,8 @@ from typing import Any
 
 import numpy as np
 
-from bench.calibration import calibration_report, print_reliability
-from bench.studies import (
+from bench.studies.calibration import calibration_report, print_reliability
+from bench.studies.common import (
     CONDITIONS,
     MIN_BIN,
     REPORT_SEEDS,
@@ -95,7 +95,8 @@ STOP_RULES = (
     AUTO_STOP,
     *(StopRule(p_best=t, min_comparisons=6, max_comparisons=20) for t in (0.6, 0.7)),
     StopRule(expected_regret=0.05, min_comparisons=6, max_comparisons=12),
-    # bench/tuning.py's choice from its grid of both thresholds (fewest walked on the tuning seeds)
+    # bench/studies/tuning.py's choice from its grid of both thresholds (fewest walked on the
+    # tuning seeds)
     StopRule(p_best=0.475, expected_regret=0.065, min_comparisons=4, max_comparisons=15),
 )
 

@@ -27,7 +27,8 @@ Targets: 2 Dask workers >= 1.7x one plain process, and >= 1.7x one Dask worker; 
 overhead <= 10 % against plain processes. The work is CPU-bound: on a shared machine the
 figures move with the other load (the load average is printed with them).
 
-    python -m bench.sweep [--quick] [--participants 24] [--chunk 2] [--repeats 2]
+    python -m bench.performance.sweep_scaling [--quick] [--participants 24] [--chunk 2]
+                                              [--repeats 2]
 
 The last line is one JSON object with the throughputs (participants per second), the speed-up,
 the overhead and the start-up times.
@@ -126,7 +127,7 @@ def plain_process(participants: int, chunk: int) -> tuple[float, str]:
     """(wall time, rows digest) of the serial run in a fresh process, clean environment."""
     done = subprocess.run(
         [
-            *(sys.executable, "-m", "bench.sweep", "--plain-process"),
+            *(sys.executable, "-m", "bench.performance.sweep_scaling", "--plain-process"),
             *("--participants", str(participants), "--chunk", str(chunk)),
         ],
         env=CLEAN_ENVIRON,

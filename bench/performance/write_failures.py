@@ -1,8 +1,8 @@
 """Write-failure benchmark: every writing command under file-size limits and on full disks.
 
-``python -m bench.write_failures`` runs ``prefex session``, ``session --resume``, ``validate``
-and ``analyze`` (real subprocesses, the acceptance protocol on the virtual clock) under 10
-file-size limits (RLIMIT_FSIZE in the child) and on 3 full file systems (a tmpfs of that size
+``python -m bench.performance.write_failures`` runs ``prefex session``, ``session --resume``,
+``validate`` and ``analyze`` (real subprocesses, the acceptance protocol on the virtual clock) under
+10 file-size limits (RLIMIT_FSIZE in the child) and on 3 full file systems (a tmpfs of that size
 in a private mount namespace where the machine allows, else the writer's ENOSPC failpoint:
 the table says which). For each run it counts tracebacks (the target is 0), checks that a
 failure is one ``Error:`` line, then goes on as the line says (resume, validate or analyze

@@ -7,10 +7,10 @@ prefex_cli/learning/schedule.py) named on every seed (the same batches, hidden w
 answer noise for all, see prefex_cli/simulate/), at true beta 5 with the model's beta fixed
 at 5 and inferred, and prints per acquisition the mean over the seeds of each seed's figure
 after the last comparison, with its standard error across seeds. Ends with one line of JSON.
-Choose acquisitions on seeds other than bench/learning.py's benchmark seed (0): the defaults
+Choose acquisitions on seeds other than bench/studies/learning.py's benchmark seed (0): the defaults
 here are seeds 21-25.
 
-    python -m bench.acquisitions [--acquisitions "a; b:4, c; ..."] [--seeds 21,22,...]
+    python -m bench.studies.acquisitions [--acquisitions "a; b:4, c; ..."] [--seeds 21,22,...]
                                  [--participants N] [--jobs J] [--fixed-only] [--quick]
                                  [--model linear|ideal|average] [--preference linear|ideal]
 

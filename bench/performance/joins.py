@@ -1,7 +1,7 @@
 """Join benchmark: a session killed 15 times mid-trial and resumed each time; does time step back?
 
-``python -m bench.joins`` runs the acceptance protocol (4 comparisons of 20 s trials, virtual
-clock) with a real SIGKILL at 15 moments inside trials and gaps (PREFEX_FAILPOINT), resuming
+``python -m bench.performance.joins`` runs the acceptance protocol (4 comparisons of 20 s trials,
+virtual clock) with a real SIGKILL at 15 moments inside trials and gaps (PREFEX_FAILPOINT), resuming
 after each, then reads every segment with its telemetry and counts the joins where the next
 segment's first log time is not after the previous one's last sample (telemetry and motion
 capture included). Also checks that the chain ends with the uninterrupted session's answers.

@@ -56,7 +56,7 @@ from prefex_cli.records.events import EventKind
 from prefex_cli.records.session import SessionRecords
 from tests.support.synthetic_log import SyntheticPlan, write_synthetic_session
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 TELEMETRY = frozenset({TELEMETRY_BLOCK_TOPIC})
 LEARNING_COPY, EVENTS_COPY = LEARNING_COPY_TOPIC, EVENTS_COPY_TOPIC
 

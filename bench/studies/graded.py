@@ -8,7 +8,7 @@ for binary answers, after each comparison up to --binary-comparisons, so the com
 answers need to match 12 graded ones can be read off. Mean over seeds (standard error across
 seeds). Writes bench/results/graded-<date>.json.
 
-    python -m bench.graded [--seeds 101,102] [--participants 40] [--binary-comparisons 16]
+    python -m bench.studies.graded [--seeds 101,102] [--participants 40] [--binary-comparisons 16]
                            [--beta known|inferred] [--jobs 1] [--cache DIR]
 """
 
@@ -26,13 +26,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from bench.studies import REPORT_SEEDS, mean_se, run_traces
+from bench.studies.common import REPORT_SEEDS, mean_se, run_traces
 from prefex_cli.learning.stopping import NO_STOP
 from prefex_cli.protocol import load_protocol
 from prefex_cli.simulate import SimulationConfig
 
-RESULTS = Path(__file__).parent / "results"
-PROTOCOL = Path(__file__).parent.parent / "prefex_cli" / "protocols" / "ramella2024.yaml"
+RESULTS = Path(__file__).parents[1] / "results"
+PROTOCOL = Path(__file__).parents[2] / "prefex_cli" / "protocols" / "ramella2024.yaml"
 
 
 def main() -> None:
@@ -95,7 +95,7 @@ def main() -> None:
         + (f"{matched} comparisons" if matched else f"more than {args.binary_comparisons}")
     )
     document = {
-        "command": "python -m bench.graded " + " ".join(sys.argv[1:]),
+        "command": "python -m bench.studies.graded " + " ".join(sys.argv[1:]),
         "seeds": seeds,
         "participants_per_seed": args.participants,
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),

@@ -1,6 +1,6 @@
 """Stopping by the value of the next answer, against the threshold rules, on the tuning seeds.
 
-The threshold rules (bench/tuning.py) stop on the preferred profile's P(best) and expected
+The threshold rules (bench/studies/tuning.py) stop on the preferred profile's P(best) and expected
 regret. These rules stop on what the next comparison is worth instead
 (prefex_cli/learning/value.py), computed after every answer for the pair the learner would
 ask next:
@@ -15,14 +15,14 @@ ask next:
 - ``KG* <= t or P(best) >= p``: either.
 
 Each with a minimum and a maximum of comparisons, applied afterwards to runs of the default
-learner up to 20 comparisons (linear people, beta 5 known and inferred), like bench/tuning.py;
-the same choice criterion: the rule that reaches fixed-12's top-1 and regret on both
-conditions (mean over the seeds) in the fewest comparisons walked on average. The threshold
-rules are evaluated on the same participants for comparison. The runs are new simulations
-(the value is not in bench/studies.py's traces): 1.3-1.8 s per participant and condition on
+learner up to 20 comparisons (linear people, beta 5 known and inferred), like
+bench/studies/tuning.py; the same choice criterion: the rule that reaches fixed-12's top-1 and
+regret on both conditions (mean over the seeds) in the fewest comparisons walked on average. The
+threshold rules are evaluated on the same participants for comparison. The runs are new simulations
+(the value is not in bench/studies/common.py's traces): 1.3-1.8 s per participant and condition on
 one core; ``--cache DIR`` keeps them per condition, seed and participant range.
 
-    python -m bench.stop_value [--quick] [--seeds 21,...] [--participants N] [--chunk N]
+    python -m bench.studies.stop_value [--quick] [--seeds 21,...] [--participants N] [--chunk N]
                                [--cache DIR]
 
 ``--chunk``: participants per cache file; with at least two chunks, each family's rule is
@@ -51,9 +51,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bench.learning import COMPARISONS, STOP_COMPARISONS, rule_name
-from bench.studies import CONDITIONS, TUNING_SEEDS, cell, finite, mean_se
-from bench.tuning import grid as threshold_grid
+from bench.studies.common import CONDITIONS, TUNING_SEEDS, cell, finite, mean_se
+from bench.studies.learning import COMPARISONS, STOP_COMPARISONS, rule_name
+from bench.studies.tuning import grid as threshold_grid
 from prefex_cli.cli.common import default_protocol_path
 from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.stopping import AUTO_STOP, StopRule
@@ -63,7 +63,7 @@ from prefex_cli.simulate import SimulationConfig, run_participant
 
 KEYS = ("linear_fixed", "linear_inferred")
 COLUMNS = ("top1", "regret", "p_best", "expected_regret", "kg", "kg_star", "can_change")
-#: bench/tuning.py's choice from its grid of thresholds, on the same participants.
+#: bench/studies/tuning.py's choice from its grid of thresholds, on the same participants.
 GRID_CHOICE = StopRule(p_best=0.475, expected_regret=0.065, min_comparisons=4, max_comparisons=15)
 KG_THRESHOLDS = (0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.015)
 P_BEST_THRESHOLDS = (0.45, 0.5, 0.55, 0.6)
@@ -162,7 +162,7 @@ def _unchanged_and_p_best(p: float) -> Callable[[Columns], NDArray[np.bool_]]:
 
 
 def rules() -> list[Rule]:
-    """The value rules of the module doc, and bench/tuning.py's grid of threshold rules to
+    """The value rules of the module doc, and bench/studies/tuning.py's grid of threshold rules to
     compare with (AUTO_STOP and tuning's choice among them)."""
     found = [threshold_rule(rule) for rule in threshold_grid()]
     for low, high in itertools.product(MIN_COMPARISONS, MAX_COMPARISONS):

@@ -7,14 +7,15 @@ prior``), printed also for the first 10, 20 and 40 of them. Then the next partic
 report seeds, beta ``--beta``) walk once with the default prior and once with the fitted one:
 top-1, mean regret, median alignment, P(best) claimed and the worst calibration gap over
 P(best) bins of at least 30 participants, mean over seeds (standard error across seeds), as in
-bench.models. Ends with one line of JSON.
+bench.studies.models. Ends with one line of JSON.
 
-    python -m bench.population [--beta 5] [--earlier 80] [--fit-seed 21]
+    python -m bench.studies.population [--beta 5] [--earlier 80] [--fit-seed 21]
                                [--seeds 101,...,110] [--participants 100] [--jobs 2]
                                [--cache DIR] [--stop-comparisons 16]
 
 ``--stop-comparisons N``: the next participants walk N comparisons (the figures above are
-still after 12), and ``stop: auto`` is applied to those runs afterwards, as bench.learning does.
+still after 12), and ``stop: auto`` is applied to those runs afterwards, as bench.studies.learning
+does.
 
 ``--quick``: 12 earlier participants, 8 next ones on seed 101 (about 30 s).
 """
@@ -36,9 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bench.learning import COMPARISONS, stopped_figures
-from bench.models import row
-from bench.studies import (
+from bench.studies.common import (
     CONDITIONS,
     REPORT_SEEDS,
     Traces,
@@ -48,6 +47,8 @@ from bench.studies import (
     mean_se,
     over_seeds,
 )
+from bench.studies.learning import COMPARISONS, stopped_figures
+from bench.studies.models import row
 from prefex_cli.cli.common import default_protocol_path
 from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.likelihood import answer_code
@@ -123,8 +124,8 @@ def paired_differences(
 
 
 def stopping(runs: dict[str, dict[int, Traces]]) -> dict[str, Any]:
-    """``stop: auto`` applied to each prior's unstopped runs (as bench.learning does), beside
-    the same learner's fixed 12 comparisons."""
+    """``stop: auto`` applied to each prior's unstopped runs (as bench.studies.learning does),
+    beside the same learner's fixed 12 comparisons."""
     print(
         "\n`stop: auto` on the same runs (mean over seeds, standard error)\n\n"
         "| beta_prior | rule | comparisons walked | top-1 | mean regret |\n|---|---|---|---|---|"

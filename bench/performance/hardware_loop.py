@@ -10,7 +10,7 @@ step against the rate limit while armed (the fault ramp's 80 ms envelope may fal
 design: reaching zero in time comes first), and the time from the last heartbeat the device
 received to the torque reaching exactly zero (target: 300 ms watchdog + 100 ms ramp).
 
-    python -m bench.hardware_loop --quick      # 10 s hold instead of 60 s
+    python -m bench.performance.hardware_loop --quick      # 10 s hold instead of 60 s
 """
 
 from __future__ import annotations

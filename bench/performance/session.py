@@ -1,7 +1,7 @@
 """Benchmark: a full simulated session (--fast, 12 comparisons, the power participant) plus its
 validation, in process and as the two CLI commands a user types; and the session file's size.
 
-    python -m bench.session [--quick]
+    python -m bench.performance.session [--quick]
 
 Targets (issue 5): session + validation <= 8 s wall; a full session file <= 15 MB.
 The last line printed is one JSON object with the figures.
@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the prefex command sets it
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 

@@ -9,13 +9,13 @@ three consumers in their own processes (connected before the session clock start
 whether anything was lost), a slow one (one chunk of at most 10 samples a second: it falls
 behind and liblsl drops its oldest samples), and a stalled one (connected, never pulls) that
 is killed halfway (a lost inlet). Reported: tick lateness p50 / p99 / max of both runs (target
-p99 <= 2 ms with LSL, as bench.simulator measures it), the time each publish call takes on the
-session's thread (with the ticking thread running, most of it is the GIL handed to that thread
-while liblsl copies: the same calls alone are measured first), and what the recorder
+p99 <= 2 ms with LSL, as bench.performance.simulator measures it), the time each publish call takes
+on the session's thread (with the ticking thread running, most of it is the GIL handed to that
+thread while liblsl copies: the same calls alone are measured first), and what the recorder
 received.
 
-    python -m bench.lsl            # 60 s per run
-    python -m bench.lsl --quick    # 10 s per run
+    python -m bench.performance.lsl            # 60 s per run
+    python -m bench.performance.lsl --quick    # 10 s per run
 
 Prints a table, then one line of JSON.
 """
@@ -172,7 +172,7 @@ def publish_alone(blocks: int = 2000) -> dict[str, float]:
 def start_consumers(subject: str) -> dict[str, subprocess.Popen[str]]:
     return {
         mode: subprocess.Popen(
-            [sys.executable, "-m", "bench.lsl", "--consumer", subject, "--mode", mode],
+            [sys.executable, "-m", "bench.performance.lsl", "--consumer", subject, "--mode", mode],
             stdout=subprocess.PIPE,
             text=True,
         )

@@ -11,8 +11,8 @@ from those two runs by the same draw. Traces can be cached (``--cache DIR``): a 
 bench with a cache reuses the runs it has, keyed by the full study settings.
 
 Tuning seeds and report seeds: every setting of the learner (models, thresholds, stopping
-rules) was chosen on TUNING_SEEDS; bench/learning.py reports on REPORT_SEEDS, which no choice
-ever looked at.
+rules) was chosen on TUNING_SEEDS; bench/studies/learning.py reports on REPORT_SEEDS, which no
+choice ever looked at.
 """
 
 from __future__ import annotations

@@ -1,28 +1,29 @@
 """The learner's choices made on the tuning seeds: ``stop: auto`` and the fit check's threshold.
 
 The default learner walks up to 20 comparisons with linear people (beta known and beta
-inferred) and ideal-point people (beta inferred) on TUNING_SEEDS (bench/studies.py;
-bench/learning.py reports on REPORT_SEEDS, which this never looks at).
+inferred) and ideal-point people (beta inferred) on TUNING_SEEDS (bench/studies/common.py;
+bench/studies/learning.py reports on REPORT_SEEDS, which this never looks at).
 
 1. ``stop: auto``. Every rule of a grid (grid(): a P(best) threshold, an expected-regret
 threshold or both, either crossing stops, with a minimum and a maximum of comparisons; its
 size is printed) is applied to the same runs afterwards, as the session would apply it
-(TraceArrays.outcome, the array form of bench/learning.py stop_outcome, checked against it).
+(TraceArrays.outcome, the array form of bench/studies/learning.py stop_outcome, checked against it).
 A rule *reaches* fixed-12 on a condition when its mean top-1 over the seeds is at least
 fixed-12's and its mean regret at most fixed-12's. Among the rules that reach it on both
 conditions, the one with the fewest comparisons walked on average (over both) is printed as
-the choice. The larger the grid, the more that choice fits these seeds' noise: bench/learning.py
-shows what it does on the report seeds. AUTO_STOP (prefex_cli/learning/stopping.py) says which
-rule it is and why.
+the choice. The larger the grid, the more that choice fits these seeds' noise:
+bench/studies/learning.py shows what it does on the report seeds. AUTO_STOP
+(prefex_cli/learning/stopping.py) says which rule it is and why.
 
 2. The fit check's Bayes factor threshold (prefex_cli/learning/fit.py MISFIT_BAYES_FACTOR):
    after 12 comparisons, the share of linear people flagged (false alarms) and of ideal-point
-   people flagged (all, and those a linear model cannot fit: bench/learning.py CANNOT_FIT_R2),
-   for each threshold of FIT_THRESHOLDS; the choice is the lowest threshold whose false-alarm
-   rate plus two binomial standard errors stays within 0.10 (the issue's bound, with a margin
-   for the report seeds).
+   people flagged (all, and those a linear model cannot fit: bench/studies/learning.py
+   CANNOT_FIT_R2), for each threshold of FIT_THRESHOLDS; the choice is the lowest threshold whose
+   false-alarm rate plus two binomial standard errors stays within 0.10 (the issue's bound, with a
+   margin for the report seeds).
 
-    python -m bench.tuning [--seeds 21,...] [--participants N] [--jobs J] [--cache DIR] [--quick]
+    python -m bench.studies.tuning [--seeds 21,...] [--participants N] [--jobs J] [--cache DIR]
+                                   [--quick]
 
 Ends with one line of JSON.
 """
@@ -44,14 +45,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bench.learning import (
-    CANNOT_FIT_R2,
-    COMPARISONS,
-    STOP_COMPARISONS,
-    rule_name,
-    stop_outcome,
-)
-from bench.studies import (
+from bench.studies.common import (
     CONDITIONS,
     TUNING_SEEDS,
     Traces,
@@ -60,6 +54,13 @@ from bench.studies import (
     mean_se,
     over_seeds,
     pooled,
+)
+from bench.studies.learning import (
+    CANNOT_FIT_R2,
+    COMPARISONS,
+    STOP_COMPARISONS,
+    rule_name,
+    stop_outcome,
 )
 from prefex_cli.cli.common import default_protocol_path
 from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR
@@ -137,7 +138,8 @@ def outcome(per_seed: list[TraceArrays], rule: StopRule) -> dict[str, tuple[floa
 
 
 def _check_outcome(per_seed: dict[int, Traces], arrays: list[TraceArrays]) -> None:
-    """The array form agrees with bench.learning's stop_outcome (AUTO_STOP, the first seed)."""
+    """The array form agrees with bench.studies.learning's stop_outcome (AUTO_STOP, the first
+    seed)."""
     traces = next(iter(per_seed.values()))
     slow = np.array([stop_outcome(t, AUTO_STOP) for t in traces], dtype=float).mean(axis=0)
     fast = np.array(arrays[0].outcome(AUTO_STOP))

@@ -28,11 +28,11 @@ the linear people of those other seeds, the lowest K whose false alarms plus two
 standard errors stay within 10 % (the rule MISFIT_BAYES_FACTOR was chosen by), reported on
 ``--seeds`` as the row "tuned". Ends with one line of JSON.
 
-    python -m bench.fit_power [--seeds 101,...,110] [--participants 200] [--comparisons 20]
+    python -m bench.studies.fit_power [--seeds 101,...,110] [--participants 200] [--comparisons 20]
                               [--beta known,inferred] [--acquisition SCHEDULE] [--at 12,14]
                               [--tune-on 21,...,25] [--jobs 2] [--cache DIR] [--quick]
 
-With ``--comparisons 20`` and the default seeds and participants it reuses bench.learning's
+With ``--comparisons 20`` and the default seeds and participants it reuses bench.studies.learning's
 cached runs (same study settings) and runs the ideal-point people with beta known anew
 (about 20 min on 2 cores). ``--quick``: 20 participants of seed 21, 12 comparisons.
 """
@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bench.studies import (
+from bench.studies.common import (
     CONDITIONS,
     REPORT_SEEDS,
     Traces,

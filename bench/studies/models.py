@@ -3,13 +3,13 @@
 The evidence the default model was chosen by (README, "How the learner works"): for every
 model named and every condition (linear participants with beta known and inferred,
 ideal-point participants with beta inferred, and the half-and-half population assembled from
-those two, bench/studies.py), the mean over the seeds (standard error across seeds) of top-1,
+those two, bench/studies/common.py), the mean over the seeds (standard error across seeds) of top-1,
 mean regret and median alignment after the last comparison, the mean P(best) the learner
 claims for its preferred profile, the worst calibration gap over P(best) bins holding at least
 30 participants, and the share of participants whose answers the fit check flags. Ends with
 one line of JSON.
 
-    python -m bench.models [--models linear,ideal,average] [--seeds 21,22,23,24,25]
+    python -m bench.studies.models [--models linear,ideal,average] [--seeds 21,22,23,24,25]
                            [--conditions linear_fixed,linear_inferred,ideal_inferred]
                            [--participants N] [--comparisons K] [--at K] [--jobs J]
                            [--cache DIR]
@@ -33,7 +33,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from bench.studies import (
+from bench.studies.common import (
     CONDITIONS,
     MIXED_LABEL,
     TUNING_SEEDS,

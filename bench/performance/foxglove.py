@@ -10,9 +10,9 @@ clock starts, as the Foxglove app would be); alternating spreads the load of a s
 over both kinds, and each kind's figures pool its runs. Reported:
 
 - controller tick lateness p50 / p99 / max of both runs (wall time a tick's command was
-  computed minus its nominal time, as bench.simulator and bench.lsl measure it, the first
-  0.1 s left out: the driver catching up with the clock started with the exo); target: p99
-  within 0.2 ms of each other;
+  computed minus its nominal time, as bench.performance.simulator and bench.performance.lsl measure
+  it, the first 0.1 s left out: the driver catching up with the clock started with the exo); target:
+  p99 within 0.2 ms of each other;
 - what the viewer received against the file: per recorded channel, the same messages byte
   for byte and in order, none lost (target: identical);
 - latency from a sample's measurement to its arrival at the viewer, for the per-sample
@@ -20,8 +20,8 @@ over both kinds, and each kind's figures pool its runs. Reported:
   session's clock, to the viewer's time.time_ns() on receipt): median and p99 (target: median
   at most 20 ms); and the same for the 50-sample blocks, from their last sample.
 
-    python -m bench.foxglove            # 3 pairs of 40 s runs (about 5 minutes)
-    python -m bench.foxglove --quick    # 1 pair of 10 s runs (under 30 s in all)
+    python -m bench.performance.foxglove            # 3 pairs of 40 s runs (about 5 minutes)
+    python -m bench.performance.foxglove --quick    # 1 pair of 10 s runs (under 30 s in all)
 
 Prints a table, then one line of JSON. The machine may be shared: lateness moves with its load.
 """
@@ -68,7 +68,15 @@ def with_viewer(duration_s: float, folder: Path) -> tuple[RigRun, dict[str, Any]
     dump = folder / "received.pickle"
     with FoxgloveLive("127.0.0.1", 0, extra_channels=DERIVED_CHANNELS) as live:
         process = subprocess.Popen(
-            [sys.executable, "-m", "bench.foxglove", "--viewer", live.url, "--dump", str(dump)],
+            [
+                sys.executable,
+                "-m",
+                "bench.performance.foxglove",
+                "--viewer",
+                live.url,
+                "--dump",
+                str(dump),
+            ],
             stdout=subprocess.PIPE,
             text=True,
         )

@@ -7,8 +7,8 @@ the figure (the least a busy machine added), printed beside the median and the b
 - ``prefex --help``: under 0.5 s;
 - ``prefex protocol check protocols/demo.yaml``: under 0.5 s;
 - ``prefex inspect`` of a full session file (the paper's protocol: 12 comparisons, 600 s of
-  500 Hz telemetry and 100 Hz motion capture; bench/analysis.py's subject 1, cached in the
-  temp folder, written on the first run): under 1 s.
+  500 Hz telemetry and 100 Hz motion capture; bench/performance/analysis.py's subject 1, cached in
+  the temp folder, written on the first run): under 1 s.
 
 Bytecode is compiled first, as an installed prefex has it. Exit code 1 when a row is over its
 budget. ``--quick``: 5 runs instead of 10. ``--against DIR`` times another checkout's prefex
@@ -29,7 +29,7 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RUNS = 10
 
 
@@ -46,7 +46,7 @@ def prefex_command() -> list[str]:
 
 
 def rows() -> list[Row]:
-    from bench.analysis import generate, subject_files
+    from bench.performance.analysis import generate, subject_files
 
     generate(fresh=False, subjects=1)
     session = subject_files(1)[0]

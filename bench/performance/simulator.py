@@ -11,7 +11,7 @@ Real time: the RealTimeDriver on the RealClock for 60 s (``--quick``: 10 s) whil
 thread plays the same session and reads every 50 ms; ``p99_lateness_ms`` is the 99th
 percentile of tick lateness (command computed minus the tick's nominal time; target <= 2 ms).
 
-    python -m bench.simulator [--quick]
+    python -m bench.performance.simulator [--quick]
 
 The last line is one JSON object with virtual_speedup, p99_lateness_ms, phase_rms_pct,
 heel_strike_recall.

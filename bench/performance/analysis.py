@@ -13,9 +13,8 @@ process (spawn), so imports are not counted and peak memory is that of the analy
   workers), and of a one-process run (``workers=1``) for comparison.
 
 Prints a table and ends with one line of JSON. ``--quick`` times the single session and the
-8-subject report once (about 20 s on an idle 2-core machine with the files cached; the first
-run writes them, about 30 s more); the full run takes the best of three and adds the
-one-subject report and a one-process 8-subject run.
+8-subject report once (the first run also writes the cached files); the full run takes the
+best of three and adds the one-subject report and a one-process 8-subject run.
 """
 
 from __future__ import annotations

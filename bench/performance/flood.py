@@ -10,7 +10,7 @@ tests/exo/test_preauth.py runs the same three. It measures (issue 17's targets):
    AUTH: at least 19 of 20 within 1 s.
 2. A live session (NetworkExo assisting with a profile) for ``--duration`` s under the flood,
    and for comparison the same without it: the largest gap between heartbeats as the device
-   received them never reaches the 300 ms watchdog (before the budget: 107 ms under flood).
+   received them never reaches the 300 ms watchdog.
 
     python -m bench.performance.flood            # 60 s session under flood, 20 s quiet
     python -m bench.performance.flood --quick    # 10 s and 5 s

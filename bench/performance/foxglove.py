@@ -20,8 +20,8 @@ over both kinds, and each kind's figures pool its runs. Reported:
   session's clock, to the viewer's time.time_ns() on receipt): median and p99 (target: median
   at most 20 ms); and the same for the 50-sample blocks, from their last sample.
 
-    python -m bench.performance.foxglove            # 3 pairs of 40 s runs (about 5 minutes)
-    python -m bench.performance.foxglove --quick    # 1 pair of 10 s runs (under 30 s in all)
+    python -m bench.performance.foxglove            # 3 pairs of 40 s runs
+    python -m bench.performance.foxglove --quick    # 1 pair of 10 s runs
 
 Prints a table, then one line of JSON. The machine may be shared: lateness moves with its load.
 """

@@ -13,7 +13,7 @@ participants in chunks of ``--chunk``, run five ways on the same chunks:
   the baseline of Dask's overhead.
 
 Dask's default worker environment sets MALLOC_TRIM_THRESHOLD_=65536, with which the learner
-runs about 2.3x slower, and its nanny writes it into this process's environment, where the
+runs several times slower, and its nanny writes it into this process's environment, where the
 plain processes started after the clusters inherited it: both Dask and the baseline were
 handicapped, and their ratio hid it. prefex's local cluster leaves it out and restores the
 environment; this benchmark says whether the environment is still clean after the clusters.

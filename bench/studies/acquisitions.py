@@ -1,8 +1,8 @@
 """Acquisition study: each acquisition on the same participants, over several seeds.
 
-One seed's 200 participants carry a standard error of about 0.015 on the median alignment and
-0.035 on top-1, so comparing acquisitions (or stating a learner's figures) on one seed mixes
-the method with the luck of that seed. This runs every acquisition (or schedule, see
+One seed's participants carry the luck of that seed (its batches, people and answer noise), so
+comparing acquisitions (or stating a learner's figures) on one seed mixes the method with that
+luck. This runs every acquisition (or schedule, see
 prefex_cli/learning/schedule.py) named on every seed (the same batches, hidden weights and
 answer noise for all, see prefex_cli/simulate/), at true beta 5 with the model's beta fixed
 at 5 and inferred, and prints per acquisition the mean over the seeds of each seed's figure
@@ -11,13 +11,13 @@ Choose acquisitions on seeds other than bench/studies/learning.py's benchmark se
 here are seeds 21-25.
 
     python -m bench.studies.acquisitions [--acquisitions "a; b:4, c; ..."] [--seeds 21,22,...]
-                                 [--participants N] [--jobs J] [--fixed-only] [--quick]
-                                 [--model linear|ideal|average] [--preference linear|ideal]
+                                         [--participants N] [--jobs J] [--fixed-only] [--quick]
+                                         [--model linear|ideal|average] [--preference linear|ideal]
 
 The learner's model is linear unless ``--model`` says otherwise (the expected-alignment
 acquisitions need its weights); ``--preference ideal`` asks ideal-point participants instead.
 
-``--quick``: 8 participants on seeds 21 and 22, the auto schedule only (about 10 s).
+``--quick``: 8 participants on seeds 21 and 22, the auto schedule only.
 """
 
 from __future__ import annotations

@@ -29,12 +29,12 @@ standard errors stay within 10 % (the rule MISFIT_BAYES_FACTOR was chosen by), r
 ``--seeds`` as the row "tuned". Ends with one line of JSON.
 
     python -m bench.studies.fit_power [--seeds 101,...,110] [--participants 200] [--comparisons 20]
-                              [--beta known,inferred] [--acquisition SCHEDULE] [--at 12,14]
-                              [--tune-on 21,...,25] [--jobs 2] [--cache DIR] [--quick]
+                                      [--beta known,inferred] [--acquisition SCHEDULE] [--at 12,14]
+                                      [--tune-on 21,...,25] [--jobs 2] [--cache DIR] [--quick]
 
 With ``--comparisons 20`` and the default seeds and participants it reuses bench.studies.learning's
-cached runs (same study settings) and runs the ideal-point people with beta known anew
-(about 20 min on 2 cores). ``--quick``: 20 participants of seed 21, 12 comparisons.
+cached runs (same study settings) and runs the ideal-point people with beta known anew.
+``--quick``: 20 participants of seed 21, 12 comparisons.
 """
 
 from __future__ import annotations

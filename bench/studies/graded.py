@@ -9,7 +9,7 @@ answers need to match 12 graded ones can be read off. Mean over seeds (standard 
 seeds). Writes bench/results/graded-<date>.json.
 
     python -m bench.studies.graded [--seeds 101,102] [--participants 40] [--binary-comparisons 16]
-                           [--beta known|inferred] [--jobs 1] [--cache DIR]
+                                   [--beta known|inferred] [--jobs 1] [--cache DIR]
 """
 
 from __future__ import annotations

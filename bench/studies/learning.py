@@ -31,7 +31,7 @@ seeds) of each seed's figure:
 Ends with one line of JSON. ``--quick``: 8 participants on two report seeds, short speed runs.
 
     python -m bench.studies.learning [--quick] [--participants N] [--seeds 101,...] [--jobs J]
-                             [--cache DIR]
+                                     [--cache DIR]
 """
 
 from __future__ import annotations
@@ -83,10 +83,10 @@ TARGETS = {  # (top-1 >=, median alignment >=, regret <=)
     "ideal_inferred": (0.40, None, 0.12),
     "mixed_inferred": (0.42, None, 0.10),
 }
-#: Reproduction on seed 0, as the README carried them: (top-1, median alignment, regret), on
-#: the machine of 2026-12-13 (d104de5). The figures depend on the machine's BLAS kernels: on
-#: 2026-12-22's (AMD EPYC, OpenBLAS's Haswell kernels) the same code gives (0.525, 0.850,
-#: 0.055) and (0.350, 0.829, 0.098).
+#: Reproduction on seed 0: (top-1, median alignment, regret) of the linear model and of APReL's
+#: settings as first recorded, printed beside this run's for comparison. They depend on the
+#: machine's BLAS kernels, so another machine may differ in the last digits; the result files
+#: in bench/results/ say which machine gave which.
 RECORDED = {"linear, beta 5": (0.495, 0.864, 0.059), "aprel": (0.380, 0.845, 0.083)}
 STOP_RULES = (
     *(StopRule(expected_regret=t, min_comparisons=6, max_comparisons=20) for t in (0.03, 0.05)),

@@ -10,14 +10,14 @@ claims for its preferred profile, the worst calibration gap over P(best) bins ho
 one line of JSON.
 
     python -m bench.studies.models [--models linear,ideal,average] [--seeds 21,22,23,24,25]
-                           [--conditions linear_fixed,linear_inferred,ideal_inferred]
-                           [--participants N] [--comparisons K] [--at K] [--jobs J]
-                           [--cache DIR]
-                           [--beta B] [--linear-prior P] [--beta-prior LOW,HIGH]
-                           [--prior-samples M]
-                           [--acquisition SCHEDULE] [--quick]
+                                   [--conditions linear_fixed,linear_inferred,ideal_inferred]
+                                   [--participants N] [--comparisons K] [--at K] [--jobs J]
+                                   [--cache DIR]
+                                   [--beta B] [--linear-prior P] [--beta-prior LOW,HIGH]
+                                   [--prior-samples M]
+                                   [--acquisition SCHEDULE] [--quick]
 
-``--quick``: 8 participants on seed 21, models linear and average (about 30 s).
+``--quick``: 8 participants on seed 21, models linear and average.
 """
 
 from __future__ import annotations

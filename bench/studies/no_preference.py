@@ -23,7 +23,7 @@ Mean over seeds (standard error across seeds). Writes its figures as JSON to
 bench/results/no_preference-<date>.json.
 
     python -m bench.studies.no_preference [--seeds 21,22] [--participants 40] [--jobs 1]
-                                  [--conditions random,linear5,...] [--cache DIR] [--quick]
+                                          [--conditions random,linear5,...] [--cache DIR] [--quick]
 """
 
 from __future__ import annotations

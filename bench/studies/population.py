@@ -10,14 +10,14 @@ P(best) bins of at least 30 participants, mean over seeds (standard error across
 bench.studies.models. Ends with one line of JSON.
 
     python -m bench.studies.population [--beta 5] [--earlier 80] [--fit-seed 21]
-                               [--seeds 101,...,110] [--participants 100] [--jobs 2]
-                               [--cache DIR] [--stop-comparisons 16]
+                                       [--seeds 101,...,110] [--participants 100] [--jobs 2]
+                                       [--cache DIR] [--stop-comparisons 16]
 
 ``--stop-comparisons N``: the next participants walk N comparisons (the figures above are
 still after 12), and ``stop: auto`` is applied to those runs afterwards, as bench.studies.learning
 does.
 
-``--quick``: 12 earlier participants, 8 next ones on seed 101 (about 30 s).
+``--quick``: 12 earlier participants, 8 next ones on seed 101.
 """
 
 from __future__ import annotations

@@ -19,11 +19,11 @@ learner up to 20 comparisons (linear people, beta 5 known and inferred), like
 bench/studies/tuning.py; the same choice criterion: the rule that reaches fixed-12's top-1 and
 regret on both conditions (mean over the seeds) in the fewest comparisons walked on average. The
 threshold rules are evaluated on the same participants for comparison. The runs are new simulations
-(the value is not in bench/studies/common.py's traces): 1.3-1.8 s per participant and condition on
-one core; ``--cache DIR`` keeps them per condition, seed and participant range.
+(the value is not in bench/studies/common.py's traces, and slow to compute); ``--cache DIR`` keeps
+them per condition, seed and participant range.
 
     python -m bench.studies.stop_value [--quick] [--seeds 21,...] [--participants N] [--chunk N]
-                               [--cache DIR]
+                                       [--cache DIR]
 
 ``--chunk``: participants per cache file; with at least two chunks, each family's rule is
 also chosen on the first chunk of every seed and checked on the other participants.

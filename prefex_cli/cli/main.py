@@ -4,8 +4,8 @@ Each command module (``cli/<name>_cmd.py``) adds its commands with ``register(ap
 :func:`make_app` builds the app; ``prefex`` (:func:`main`) loads only the module of the
 command it runs and lists the others by their one-line help (:data:`COMMANDS`) without
 importing them, because importing every command module (the learner, numpy, the session
-machinery, matplotlib's friends) takes about 0.4 s, which ``prefex --help`` and ``prefex
-protocol check`` would pay on every run (bench/performance/startup.py measures the budgets). That is
+machinery, matplotlib's friends) is slow, and ``prefex --help`` and ``prefex protocol
+check`` would pay for it on every run (bench/performance/startup.py measures the budgets). That is
 the whole pattern: a stand-in command that only carries the listed help, plain typer otherwise.
 The app the tests drive in process (``cli/app.py``) has every command loaded.
 """
@@ -18,8 +18,8 @@ import sys
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
-# prefex's matrices are small: a second BLAS thread only spins and slows the learner 2-5x on a
-# 2-core machine. Set before numpy loads; an explicit setting in the environment wins.
+# prefex's matrices are small: a second BLAS thread only spins and slows the learner, most on a
+# machine of few cores. Set before numpy loads; an explicit setting in the environment wins.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 

@@ -59,7 +59,7 @@ from ..errors import UsageError
 #: Size of the (pairs, S) float32 blocks scores are computed in. Blocks this small are served
 #: from the heap and stay in cache; whole (P, S) arrays (3 MB for the paper's batch at
 #: S = 1000) are mapped fresh by the allocator on each query, and their page faults cost more
-#: than the arithmetic on this machine.
+#: than the arithmetic.
 BLOCK_BYTES = 256 * 1024
 
 #: expected_alignment_lookahead plans two steps for this many first pairs, those of highest

@@ -10,8 +10,8 @@ flagged; its check reports which family the answers favour.
 
 MISFIT_BAYES_FACTOR is the lowest threshold whose false-alarm rate on linear participants stays
 within 10 % with a margin of two standard errors on the tuning seeds (``python -m
-bench.studies.tuning``: 5.8 % of linear and 16.7 % of ideal-point participants flagged after 12
-comparisons); ``python -m bench.studies.learning`` measures the rates on the report seeds. Twelve
+bench.studies.tuning`` prints the rates it was chosen by); ``python -m bench.studies.learning``
+measures the rates on the report seeds. Twelve
 answers carry little evidence about the family: a warning is a reason to look, and its absence
 is no proof of fit (README, "How the learner works").
 

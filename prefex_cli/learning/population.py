@@ -22,9 +22,9 @@ log beta (a box of log-width 2 sqrt(3) s centred on m), and exp(m), q's typical 
 covering q's central 95 % instead would have a much larger spread than q (q is peaked, with
 long tails).
 With few participants the boxes stay uncertain and q stays wide (about the default after 10
-people); with many it closes around the betas the people have (two sets of 80 simulated people
-of beta 5: [3.1, 7.8] and [2.8, 13], bench/studies/population.py); a population of mixed betas keeps
-it as wide as they are. It is a prior: the learner still infers each person's beta from it.
+people); with many it closes around the betas the people have (``python -m
+bench.studies.population`` fits it to simulated people of one beta); a population of mixed betas
+keeps it as wide as they are. It is a prior: the learner still infers each person's beta from it.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ name is a one-stage schedule, so every acquisition name is a schedule.
   (the expected-alignment family needs the linear weights).
 
 How each choice was measured (the seeds it was chosen on, the seeds it was checked on, and
-the figures) is in the README's measured-performance section; ``python -m
+the figures) is on the evaluation page (docs/evaluation.md); ``python -m
 bench.studies.acquisitions`` prints them.
 """
 

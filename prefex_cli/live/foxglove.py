@@ -11,14 +11,14 @@ subscription on: the file has them all).
 Why a process, and no thread: the simulator's 500 Hz controller is a Python thread of the
 session's process, and it waits for the interpreter lock whenever another thread of that
 process holds it, longest when that thread is preempted on a busy machine. Called on the
-session's thread with a viewer connected, the SDK's log call took 38 us at the median and 3 ms
-at the 99th percentile; with the SDK in its own process but a thread of ours feeding its pipe,
-the controller's tick lateness p99 still went from 0.36 to 1.2-2.5 ms
-(bench/performance/foxglove.py, a busy 2-core machine). So :meth:`FoxgloveLive.message`, on the
-session's thread, appends the message to what waits and writes what the pipe takes now to the SDK's
-process (``python -m prefex_cli.live.foxglove``), never waiting (the pipe is non-blocking): what the
-process has not read yet goes with the next message, or at :meth:`close`. Nothing else of ours runs
-in the session's process but a thread blocked reading what the SDK's process tells (subscriptions).
+session's thread with a viewer connected, the SDK's log call holds that thread, and the lock,
+for milliseconds at its slowest; with the SDK in its own process but a thread of ours feeding
+its pipe, that thread still delays the ticks (bench/performance/foxglove.py measures it, with
+and without a viewer). So :meth:`FoxgloveLive.message`, on the session's thread, appends the
+message to what waits and writes what the pipe takes now to the SDK's process (``python -m
+prefex_cli.live.foxglove``), never waiting (the pipe is non-blocking): what the process has not
+read yet goes with the next message, or at :meth:`close`. Nothing else of ours runs in the
+session's process but a thread blocked reading what the SDK's process tells (subscriptions).
 The SDK's process runs 10 nicer than the session, in a session of its own (Ctrl-C is the
 session's; the server stops when the session closes it or its pipe ends).
 A failure of the SDK or its process stops the publishing, never the session: ``failure`` says

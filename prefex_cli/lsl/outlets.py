@@ -104,8 +104,8 @@ class LslStreams:
     def close(self, linger_s: float = LINGER_S) -> None:
         """Destroy the outlets: the streams disappear from the network. With a consumer
         connected, first wait ``linger_s``: liblsl drops what its sending threads have not
-        yet handed to the network when an outlet is destroyed (measured here: all five
-        markers pushed right before a destroy were lost; 0.2 s later, none)."""
+        yet handed to the network when an outlet is destroyed (markers pushed right before
+        a destroy are lost; a linger of LINGER_S lets them go out first)."""
         if self.markers is None and self.telemetry is None:
             return
         connected = any(

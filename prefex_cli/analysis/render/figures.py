@@ -1,5 +1,5 @@
 """Drawing the planned figure jobs (plan.py), here or in a process pool: the figure functions of
-each kind, called by kind. Importing it loads matplotlib (about 0.3 s): the pipeline imports
+each kind, called by kind. Importing it loads matplotlib (slow to import): the pipeline imports
 it before it forks its pool, whose workers inherit it.
 """
 

@@ -28,8 +28,7 @@ Over everything the device sent: **telemetry rate**, **telemetry complete** (no 
 **telemetry jitter** (how late samples arrive beyond the earliest), **command latency**
 (command to ACK), **torque limit** (never above the largest peak commanded), **gait phase**
 (0 %GC at the device's own heel strikes, legs half a cycle apart). ``quick`` shortens the
-steady stretch and repeats each situation once (about 10 s instead of about 23 s against the
-reference device).
+steady stretch and repeats each situation once.
 """
 
 from __future__ import annotations

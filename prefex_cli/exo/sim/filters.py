@@ -8,10 +8,10 @@
 conditions to the next call as its initial ones. lfilter (direct form II transposed) does the
 same floating-point operations for every sample whatever came before it in the call, so a
 signal cut into calls anywhere gives the same bits as the whole signal in one call: a session
-gives the same telemetry at any tick size. scipy.signal (about 0.3 s to import) is imported with
+gives the same telemetry at any tick size. scipy.signal (slow to import) is imported with
 this module, which only the simulator, the phase estimator and the device kit import, so never
 while a clock runs: imported when the first filter was built, it made a simulator opened on a
-running clock start 0.4 s behind it (prefex exo check sim saw its first samples that late).
+running clock start behind it by the import (prefex exo check sim saw its first samples late).
 """
 
 from __future__ import annotations

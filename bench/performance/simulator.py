@@ -149,10 +149,16 @@ def main() -> None:
     print(
         json.dumps(
             {
+                "virtual_wall_s": round(virtual["wall_s"], 2),
                 "virtual_speedup": round(virtual["virtual_speedup"], 1),
-                "p99_lateness_ms": round(real["p99_lateness_ms"], 3),
                 "phase_rms_pct": round(virtual["phase_rms_pct"], 3),
                 "heel_strike_recall": round(virtual["heel_strike_recall"], 4),
+                "false_heel_strikes": virtual["false_heel_strikes"],
+                "real_s": round(real["real_s"], 1),
+                "real_ticks": real["real_ticks"],
+                "p50_lateness_ms": round(real["p50_lateness_ms"], 3),
+                "p99_lateness_ms": round(real["p99_lateness_ms"], 3),
+                "max_lateness_ms": round(real["max_lateness_ms"], 3),
             }
         )
     )

@@ -129,7 +129,7 @@ def main() -> None:
     ]
     for name, value, note in rows:
         print(f"  {name:<42} {value:>16}  {note}")
-    for line in figures["server_summaries"]:
+    for line in figures.pop("server_summaries"):  # the device's log lines: printed, not figures
         print(f"  device: {line}")
     print(json.dumps(figures))
 

@@ -74,7 +74,7 @@ def _reliability_reads(results: Results) -> Reads:
 
 
 def _guards(results: Results) -> list[str]:
-    """The stop guard settings of bench.no_preference (keys ``auto_walked_guard_G``), in order."""
+    """The stop guards of bench.studies.no_preference (keys ``auto_walked_guard_G``), in order."""
     row = _at(results, NO_PREFERENCE, ("figures", "linear5", "prior_0.5"))
     prefix = "auto_walked_guard_"
     return [key.removeprefix(prefix) for key in row if key.startswith(prefix)]
@@ -101,7 +101,7 @@ def _stopping_reads(results: Results) -> Reads:
     return reads
 
 
-#: Each participant model under the reward model a lab would use for it (bench.models keys).
+#: Each participant model under the reward model a lab would use for it (bench.studies.models keys).
 CURVES = (
     ("linear_inferred", "linear", "linear people, learning.model: linear"),
     ("ideal_inferred", "ideal", "ideal-point people, learning.model: ideal"),
@@ -220,7 +220,7 @@ def _draw_stopping(series: Series) -> Figure:
                 ms=4,
                 mfc="white",
                 lw=0.9,
-                label=f"bench.learning, {beta.replace('_', ' ')}: fixed 12 to auto",
+                label=f"bench.studies.learning, {beta.replace('_', ' ')}: fixed 12 to auto",
             )
     today = "linear.prior_0."
     auto_walked = series[today + "auto_walked"][0]
@@ -238,7 +238,7 @@ def _draw_stopping(series: Series) -> Figure:
                 ms=4,
                 color=COLORS["linear"],
                 capsize=2,
-                label="bench.no_preference: fixed 12, auto today",
+                label="bench.studies.no_preference: fixed 12, auto today",
             )
             ax.annotate(
                 label,

@@ -38,10 +38,11 @@ ALLOWED: dict[str, set[str]] = {
     "lsl": DOMAIN | {"log"},
     "live": DOMAIN | {"log"},
     "session": DOMAIN | {"exo", "participants", "log", "lsl", "live"},
+    "report": GROUND,  # records.features: the features' colors
     "simulate": DOMAIN | {"participants"},
-    "sweep": DOMAIN | {"participants", "simulate", "analysis"},  # analysis/render: the report
+    "sweep": DOMAIN | {"participants", "simulate", "report"},
     "demo": DOMAIN | {"session", "log", "participants", "exo"},
-    "analysis": DOMAIN | {"log", "lsl"},  # lsl/layout.py: the names of prefex's LSL streams
+    "analysis": DOMAIN | {"log", "lsl", "report"},  # lsl/layout.py: prefex's LSL stream names
     "cli": set(),  # anything
     "__main__": {"cli"},
     "__init__": set(),
@@ -113,6 +114,9 @@ def test_every_room_imports_only_the_rooms_below_it() -> None:
         ("learning", "analysis"),
         ("analysis", "exo"),
         ("records", "profiles"),
+        ("sweep", "analysis"),
+        ("report", "analysis"),
+        ("report", "sweep"),
     ],
 )
 def test_the_issue_rules_are_among_them(room: str, forbidden: str) -> None:

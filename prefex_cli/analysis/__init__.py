@@ -5,6 +5,7 @@ XDF) and alignment, per-subject and group metrics, summary.json) and, in ``rende
 turns the metrics into figures, tables and the HTML/Markdown report. ``pipeline.py`` runs both.
 
 May import: the ground floor, the domain (profiles, power, batch, protocol), log/ (the
-session-file reader) and lsl/ (the names of prefex's LSL streams, to find them in an XDF
-recording). Never exo/ or session/: the analysis reads records, not devices.
+session-file reader), lsl/ (the names of prefex's LSL streams, to find them in an XDF
+recording) and report/ (the report's blocks and figure style, shared with sweep/). Never exo/ or
+session/: the analysis reads records, not devices.
 """

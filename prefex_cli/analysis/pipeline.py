@@ -28,6 +28,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ..errors import SessionFileError
+from ..report.document import render_html, render_markdown
 from .group import group_metrics
 from .inputs import (
     FileInfo,
@@ -38,7 +39,7 @@ from .inputs import (
     identify,
 )
 from .render.plan import figure_jobs
-from .render.report import build_report, render_html, render_markdown
+from .render.report import build_report
 from .render.tables import build_tables, write_tables
 from .subject import SubjectMetrics
 from .subject_files import Problem, SubjectOutcome, analyze_subject_files, file_problem
@@ -202,7 +203,7 @@ def _write_outputs(
     summary = write_summary(build_summary(subjects, group, run), out_dir / "summary.json")
     blocks = build_report(subjects, group, figures, run)
     html_path, md_path = out_dir / "report.html", out_dir / "report.md"
-    html_path.write_text(render_html(blocks), encoding="utf-8")
+    html_path.write_text(render_html(blocks, "prefex analysis report"), encoding="utf-8")
     md_path.write_text(render_markdown(blocks, out_dir), encoding="utf-8")
     tracker.step("wrote the report")
     return AnalysisResult(

@@ -3,7 +3,8 @@
 The answer first (per cell: the comparisons reaching the target with their 95 % interval, the
 comparisons walked and the final figures with standard errors), then the figures (top-1 and
 regret against comparisons, calibration, alignment), then every cell's figures after each
-comparison, then how they were computed. Drawn with the analysis report's blocks and style.
+comparison, then how they were computed. Drawn with report/'s blocks and figure style, as
+the analysis report is.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .. import __version__
-from ..analysis.render.plan import FigureFile
-from ..analysis.render.report import Block, render_html
-from ..analysis.render.style import Margins, new_figure, save, styled, subject_color
+from ..report.document import Block, render_html
+from ..report.figure_file import FigureFile
+from ..report.figure_style import Margins, new_figure, save, styled, subject_color
 from .spec import SweepSpec, describe_value
 from .summary import BOOTSTRAP, CellSummary, Estimate
 

@@ -10,6 +10,8 @@ from collections.abc import Sequence
 from concurrent.futures import Executor
 from pathlib import Path
 
+from ...report.figure_file import FigureFile
+from ...report.figure_style import styled
 from ..group import GroupMetrics
 from ..subject import SubjectMetrics
 from .gait_figures import power_ratio_figure, preferred_figure
@@ -18,7 +20,6 @@ from .learning_figures import final_features_figure, weights_figure
 from .pair_figures import PairsCanvas
 from .plan import (
     PER_SUBJECT_KINDS,
-    FigureFile,
     FigureJob,
     FigureStep,
     figure_jobs,
@@ -26,7 +27,6 @@ from .plan import (
     subjects_for,
 )
 from .profile_figures import ProfilesCanvas
-from .style import styled
 
 #: What a full disk, a file-size limit or a read-only folder raises: the whole report fails
 #: in one line (pipeline.analyze_paths), not figure by figure.

@@ -11,14 +11,8 @@ import numpy as np
 from matplotlib.lines import Line2D
 
 from ...power import joint_power_w
-from ..gait import CYCLE_GRID
-from ..group import GroupMetrics
-from ..preferred import SOURCE_NOMINAL, nominal_torque_nm
-from ..provenance import EXOSKELETON, PARTICIPANT
-from ..subject import SubjectMetrics
-from .captions import describe_test, simulated_note
-from .plan import FigureFile
-from .style import (
+from ...report.figure_file import FigureFile
+from ...report.figure_style import (
     INITIAL_COLOR,
     Margins,
     add_source,
@@ -27,6 +21,12 @@ from .style import (
     save,
     subject_color,
 )
+from ..gait import CYCLE_GRID
+from ..group import GroupMetrics
+from ..preferred import SOURCE_NOMINAL, nominal_torque_nm
+from ..provenance import EXOSKELETON, PARTICIPANT
+from ..subject import SubjectMetrics
+from .captions import describe_test, simulated_note
 
 PERCENT = CYCLE_GRID * 100.0
 #: Characters of an 8.5 pt title line across Fig. 9's axes (5.45 in wide).

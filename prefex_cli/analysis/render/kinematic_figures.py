@@ -24,12 +24,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
-from ..kinematics import SynergyCurve, synergy_spread_deg
-from ..provenance import EXOSKELETON, MOTION_CAPTURE
-from ..subject import SubjectMetrics
-from .captions import flat_kinematics_note, simulated_note
-from .plan import FigureFile
-from .style import (
+from ...report.figure_file import FigureFile
+from ...report.figure_style import (
     Margins,
     add_source,
     legend_right,
@@ -38,6 +34,10 @@ from .style import (
     subject_color,
     subject_marker,
 )
+from ..kinematics import SynergyCurve, synergy_spread_deg
+from ..provenance import EXOSKELETON, MOTION_CAPTURE
+from ..subject import SubjectMetrics
+from .captions import flat_kinematics_note, simulated_note
 
 MIN_RATIO_SPAN = 0.5
 SLOT_FACTOR = 1.15

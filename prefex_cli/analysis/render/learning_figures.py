@@ -7,11 +7,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ...records.features import FEATURE_LABELS, FEATURE_NAMES, FEATURE_UNITS
-from ..provenance import PARTICIPANT
-from ..subject import SubjectMetrics
-from .captions import simulated_note
-from .plan import FigureFile
-from .style import (
+from ...report.figure_file import FigureFile
+from ...report.figure_style import (
     FEATURE_COLORS,
     Margins,
     add_source,
@@ -21,6 +18,9 @@ from .style import (
     save,
     subject_color,
 )
+from ..provenance import PARTICIPANT
+from ..subject import SubjectMetrics
+from .captions import simulated_note
 
 
 def final_features_figure(

@@ -14,12 +14,12 @@ from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
 from ...records.features import FEATURE_LABELS, FEATURE_NAMES, FEATURE_UNITS
+from ...report.figure_file import FigureFile
+from ...report.figure_style import FEATURE_COLORS, Margins, new_figure, source_text, write
 from ..provenance import PARTICIPANT
 from ..subject import SubjectMetrics
 from .captions import simulated_note
 from .learning_figures import comparison_ticks
-from .plan import FigureFile
-from .style import FEATURE_COLORS, Margins, new_figure, source_text, write
 
 CAPTION = (
     "Subject {subject}: the two profiles' feature values at each comparison (right "

@@ -26,17 +26,6 @@ PER_SUBJECT_KINDS = ("profiles", "pairs")
 
 
 @dataclass(frozen=True)
-class FigureFile:
-    """One rendered figure: its name (file stem), title and caption, and its two files."""
-
-    name: str
-    title: str
-    caption: str
-    png: Path
-    svg: Path
-
-
-@dataclass(frozen=True)
 class FigureJob:
     kind: str  # profiles | preferred | features | weights | pairs | synergies | ...
     label: str

@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 from matplotlib.lines import Line2D
 
+from ...report.figure_file import FigureFile
+from ...report.figure_style import Margins, new_figure, source_text, write
 from ..preferred import nominal_torque_nm
 from ..provenance import PARTICIPANT
 from ..subject import SubjectMetrics
 from .captions import simulated_note
-from .plan import FigureFile
-from .style import Margins, new_figure, source_text, write
 
 PERCENT = np.linspace(0.0, 100.0, 101)
 TESTED_COLOR = "0.62"

@@ -28,8 +28,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.text import Text
 
-from ...records.features import FEATURE_NAMES
-from .plan import FigureFile
+from ..records.features import FEATURE_NAMES
+from .figure_file import FigureFile
 
 PNG_DPI = 150
 STYLE: dict[str, Any] = {

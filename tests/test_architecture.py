@@ -48,6 +48,13 @@ ALLOWED: dict[str, set[str]] = {
     "__init__": set(),
 }
 TERMINAL = ("typer", "rich", "click")
+#: (room, room below it) -> the only modules of the room below that the room may import.
+#: learning/ shares the ground's vocabulary (records/features.py: the feature names, the order
+#: of the learner's six columns) but not the session file's records: the session builds the
+#: file's LearningRecord from the learner's own LearnerSnapshot (session/learning_record.py).
+ONLY: dict[tuple[str, str], tuple[str, ...]] = {
+    ("learning", "records"): ("prefex_cli.records.features",),
+}
 
 
 def _imports(path: Path) -> Iterator[tuple[int, str]]:
@@ -97,6 +104,11 @@ def _violations() -> list[str]:
                     continue
                 if target not in allowed:
                     found.append(f"{where}:{line}: {room} imports {module}")
+                only = ONLY.get((room, target))
+                if only is not None and not any(
+                    module == name or module.startswith(name + ".") for name in only
+                ):
+                    found.append(f"{where}:{line}: {room} imports {module} (only {only})")
     return found
 
 
@@ -121,6 +133,23 @@ def test_every_room_imports_only_the_rooms_below_it() -> None:
 )
 def test_the_issue_rules_are_among_them(room: str, forbidden: str) -> None:
     assert forbidden not in ALLOWED[room]
+
+
+def test_the_learner_does_not_build_the_file_format() -> None:
+    assert ONLY[("learning", "records")] == ("prefex_cli.records.features",)
+
+
+def test_the_checker_sees_an_import_outside_the_only_modules() -> None:
+    fake = PACKAGE / "learning" / "_probe_violation.py"
+    fake.write_text("from ..records.session import LearningRecord\n", encoding="utf-8")
+    try:
+        found = _violations()
+    finally:
+        fake.unlink()
+    assert (
+        "prefex_cli/learning/_probe_violation.py:1: learning imports prefex_cli.records.session"
+        " (only ('prefex_cli.records.features',))"
+    ) in found
 
 
 def test_the_checker_sees_a_violation(tmp_path: Path) -> None:

@@ -38,7 +38,6 @@ from numpy.typing import ArrayLike, NDArray
 from ..answers import Answer
 from ..errors import UsageError
 from ..records.features import FEATURE_NAMES
-from ..records.session import FitRecord, LearningRecord, StopRecord, TopProfile
 from .acquisition import FAMILY_ACQUISITIONS, AcquisitionContext, get_acquisition
 from .aprel import AprelBelief
 from .average import Families
@@ -60,6 +59,7 @@ from .pairs import candidate_pairs
 from .result import LearningResult
 from .schedule import AcquisitionSchedule
 from .settings import LearnerSettings, LearningMode
+from .snapshot import LearnerSnapshot
 from .stopping import StopDecision
 from .streams import Purpose, RandomStreams
 from .summary import BeliefSummary, best_probabilities, mean_direction, summarize
@@ -425,17 +425,15 @@ class Learner:
         next_pair: tuple[int, int] | None = None,
         compute_ms: float | None = None,
         planned: int | None = None,
-    ) -> LearningRecord:
-        """What the session file stores after each answer: the LearningRecord of the last one.
+    ) -> LearnerSnapshot:
+        """The learner after its last answer, as the session records it (the file's record is
+        built from it in session/learning_record.py).
 
-        The result's summaries (with the model in use, the preferred profile's expected regret,
-        each family's probability and the ideal-point estimates), ``samples``: up to 200
-        equally weighted belief samples of w (rounded to 4 decimals; ``beta_samples`` beside
-        them when beta is inferred), ``next_pair``: the pair chosen next (None after the last
-        comparison), ``compute_ms``: the time to update the belief and choose that pair
-        (default: the learner's own timing of its last update and query), ``fit``:
-        :meth:`fit_check` (None in aprel mode) and ``stop``: :meth:`stop_decision` for
-        ``planned`` comparisons.
+        :meth:`result`, ``samples``: 200 equally weighted belief samples of w (and of beta),
+        ``next_pair``: the pair chosen next (None after the last comparison), ``compute_ms``:
+        the time to update the belief and choose that pair (default: the learner's own timing
+        of its last update and query), ``fit``: :meth:`fit_check` (None in aprel mode) and
+        ``stop``: :meth:`stop_decision` for ``planned`` comparisons.
         """
         if not self._history:
             raise UsageError("a learning record describes an answer; none was recorded yet")
@@ -444,33 +442,17 @@ class Learner:
         w, beta = self.belief.equal_weight_samples(SNAPSHOT_SAMPLES, rng)
         i, j, answer = self._history[-1]
         elapsed_ms = self.last_query_ms + self.last_update_ms if compute_ms is None else compute_ms
-        check = self.fit_check()
-        decision = self.stop_decision(planned)
-        return LearningRecord(
+        return LearnerSnapshot(
             comparison=len(self._history),
             pair=(i, j),
             answer=answer,
-            preferred_id=result.preferred_id,
-            weights_mean=dict(result.weights_mean),
-            weights_ci=dict(result.weights_ci),
-            p_best=result.p_best,
-            top_profiles=tuple(TopProfile(pid, p) for pid, p in result.top_profiles),
-            beta_estimate=result.beta_estimate,
-            beta_median=result.beta_median,
-            beta_inferred=result.beta_inferred,
-            ess=result.ess,
-            acceptance=result.acceptance,
-            samples=np.round(w, 4).tolist(),
-            beta_samples=np.round(beta, 4).tolist() if self.belief.beta_inferred else None,
-            compute_ms=round(elapsed_ms, 3),
+            result=result,
+            samples=w,
+            beta_samples=beta if self.belief.beta_inferred else None,
+            compute_ms=elapsed_ms,
             next_pair=next_pair,
-            model=result.model,
-            expected_regret=result.expected_regret,
-            family_probabilities=result.family_probabilities,
-            ideal_mean=result.ideal_mean,
-            importance_mean=result.importance_mean,
-            fit=None if check is None else FitRecord(**check.to_dict()),
-            stop=StopRecord(**decision.to_dict()),
+            fit=self.fit_check(),
+            stop=self.stop_decision(planned),
         )
 
 

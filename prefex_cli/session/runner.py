@@ -23,6 +23,7 @@ from ..records.events import Phase
 from ..records.session import FinalAnswer, LearningRecord
 from .comparison import ComparisonPlan, ComparisonRunner, ParticipantFor
 from .frontend import Key, LearningShown, PhaseInfo
+from .learning_record import learning_record
 from .phases import PhaseDriver
 
 FAMILIARIZATION_ID = 1000
@@ -68,7 +69,9 @@ class SessionRunner:
             self.learner.record(recorded.pair[0], recorded.pair[1], recorded.answer)
             self.answers.append(recorded)
         if answers:  # the screen starts where the session was: its weights and P(best)
-            record = self.learner.snapshot(None, None, planned=self.protocol.comparisons)
+            record = learning_record(
+                self.learner.snapshot(None, None, planned=self.protocol.comparisons)
+            )
             self._show(answers[-1].comparison, record)
 
     def familiarize(self) -> None:
@@ -158,7 +161,8 @@ class SessionRunner:
         go_on = number < self.most_comparisons and self.stop_reason is None
         upcoming = self.learner.next_query() if go_on else None
         compute_ms = (time.perf_counter() - started) * 1e3
-        record = self.learner.snapshot(upcoming, compute_ms, planned=self.protocol.comparisons)
+        snapshot = self.learner.snapshot(upcoming, compute_ms, planned=self.protocol.comparisons)
+        record = learning_record(snapshot)
         self.driver.writer.learning(record, self.driver.time_ns())
         failpoint(f"learned:{number}")
         self._show(number, record)

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-import orjson
 import pytest
 
 from prefex_cli.answers import Answer
@@ -15,7 +14,7 @@ from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.settings import LearnerSettings, LearningMode
 from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.records.features import FEATURE_NAMES
-from prefex_cli.records.session import LearningRecord
+from tests.support.snapshots import same_snapshot
 
 SPEC = ProtocolSpec()
 
@@ -81,14 +80,13 @@ def test_result_and_snapshot_describe_the_belief() -> None:
     assert result.beta_inferred and 0.5 <= result.beta_estimate <= 20.0
     assert len(result.history) == 12 and result.ess > 0
     snapshot = learner.snapshot()
-    assert LearningRecord.from_json(orjson.loads(orjson.dumps(snapshot.to_json()))) == snapshot
     assert snapshot.comparison == 12
     assert snapshot.pair == result.history[-1][:2]
     assert snapshot.answer is result.history[-1][2]
-    assert np.array(snapshot.samples).shape == (200, 6)
-    assert len(snapshot.beta_samples) == 200 and snapshot.compute_ms > 0
-    assert snapshot.preferred_id == result.preferred_id and snapshot.p_best == result.p_best
-    assert snapshot.p_best_preferred == result.p_best[result.preferred_id]
+    assert snapshot.samples.shape == (200, 6)
+    assert snapshot.beta_samples is not None and snapshot.beta_samples.shape == (200,)
+    assert snapshot.compute_ms > 0
+    assert snapshot.result == result
 
 
 @pytest.mark.parametrize("mode", ["prefex", "aprel"])
@@ -101,7 +99,7 @@ def test_replaying_the_answers_gives_the_identical_belief(mode: str) -> None:
     replayed = Learner.replay(_features(3), settings, live.history)
     for a, b in zip(live.belief.samples(), replayed.belief.samples(), strict=True):
         assert np.array_equal(a, b)
-    assert replace(live.snapshot(), compute_ms=0) == replace(replayed.snapshot(), compute_ms=0)
+    assert same_snapshot(live.snapshot(), replayed.snapshot())
     assert live.next_query() == replayed.next_query()
 
 

@@ -3,10 +3,7 @@ their own posteriors, the family posterior follows the evidence, fit check and s
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
-import orjson
 import pytest
 
 from prefex_cli.answers import Answer
@@ -16,7 +13,7 @@ from prefex_cli.learning.learner import Learner
 from prefex_cli.learning.settings import LearnerSettings
 from prefex_cli.learning.stopping import StopDecision, StopRule
 from prefex_cli.protocol import ProtocolSpec
-from prefex_cli.records.session import LearningRecord, StopRecord
+from tests.support.snapshots import same_snapshot
 
 SPEC = ProtocolSpec()
 
@@ -47,9 +44,9 @@ def test_the_linear_model_asks_and_decides_exactly_as_before() -> None:
         drawn = [Answer.A, Answer.B, Answer.EQUAL][int(rng.integers(3))]
         assert ((i, j), drawn.value) == (pair, answer)
         learner.record(i, j, drawn)
-        snapshot = learner.snapshot()
-        assert snapshot.preferred_id == preferred
-        assert max(snapshot.p_best) == pytest.approx(top, abs=1e-9)
+        result = learner.snapshot().result
+        assert result.preferred_id == preferred
+        assert max(result.p_best) == pytest.approx(top, abs=1e-9)
 
 
 def _ideal_answers(features: np.ndarray, ideal: np.ndarray, i: int, j: int) -> Answer:
@@ -97,11 +94,11 @@ def test_the_average_model_decides_by_expected_regret_and_reports_its_families()
     assert result.importance_mean is not None
     assert sum(result.importance_mean.values()) == pytest.approx(6.0)
     snapshot = learner.snapshot(planned=12)
-    assert LearningRecord.from_json(orjson.loads(orjson.dumps(snapshot.to_json()))) == snapshot
-    assert snapshot.model == "average" and snapshot.fit is not None and not snapshot.fit.misfit
-    assert snapshot.stop == StopRecord(stop=False, reason="no stopping rule", comparisons=8)
+    assert snapshot.result == result and snapshot.result.model == "average"
+    assert snapshot.fit is not None and not snapshot.fit.misfit
+    assert snapshot.stop == StopDecision(stop=False, reason="no stopping rule", comparisons=8)
     replayed = Learner.replay(features, learner.settings, learner.history)
-    assert replace(replayed.snapshot(planned=12), compute_ms=0) == replace(snapshot, compute_ms=0)
+    assert same_snapshot(replayed.snapshot(planned=12), snapshot)
 
 
 def test_the_evidence_picks_the_family_that_answered() -> None:
@@ -144,7 +141,7 @@ def test_a_stopping_rule_is_decided_after_each_answer() -> None:
         f"P(best) of the preferred profile {p_best:.2f} >= 0.5",
         "all 6 comparisons done",
     )
-    assert learner.snapshot(planned=12).stop == StopRecord(**decisions[-1].to_dict())
+    assert learner.snapshot(planned=12).stop == decisions[-1]
 
 
 def test_aprel_mode_has_no_fit_check_and_stays_linear() -> None:
@@ -153,4 +150,4 @@ def test_aprel_mode_has_no_fit_check_and_stays_linear() -> None:
     learner.record(i, j, Answer.A)
     assert learner.fit_check() is None and learner.model.value == "linear"
     snapshot = learner.snapshot()
-    assert snapshot.fit is None and snapshot.family_probabilities is None
+    assert snapshot.fit is None and snapshot.result.family_probabilities is None

@@ -285,15 +285,16 @@ def test_a_simulated_participant_answers_graded_and_the_run_is_deterministic() -
 def test_the_fit_record_round_trips_its_new_fields_and_reads_old_ones() -> None:
     from prefex_cli.records.fields import decode, encode
     from prefex_cli.records.session import FitRecord
+    from prefex_cli.session.learning_record import learning_record
 
     learner = _learner(0.5)
     for answer in "AB" * 8:
         learner.record(0, 1, answer)
-    snapshot = learner.snapshot()
-    assert snapshot.fit is not None
-    document = encode(snapshot.fit)
-    assert document["no_preference"] == snapshot.fit.no_preference is not None
-    assert decode(FitRecord, document, "fit") == snapshot.fit
+    fit = learning_record(learner.snapshot()).fit
+    assert fit is not None
+    document = encode(fit)
+    assert document["no_preference"] == fit.no_preference is not None
+    assert decode(FitRecord, document, "fit") == fit
     old = {k: v for k, v in document.items() if k not in ("no_preference", "predictive_z")}
     old.pop("order_bias", None)
     read = decode(FitRecord, old, "fit")

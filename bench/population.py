@@ -60,7 +60,7 @@ from prefex_cli.learning.population import (
 from prefex_cli.learning.stopping import AUTO_STOP
 from prefex_cli.protocol import ProtocolSpec, load_protocol
 from prefex_cli.simulate import SimulationConfig
-from prefex_cli.simulate.engine import run_participant
+from prefex_cli.simulate.simulated_study import run_participant
 
 
 def _parse() -> argparse.Namespace:

@@ -26,7 +26,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 from prefex_cli.log.chain import read_chain
 from prefex_cli.protocol import load_protocol
 from prefex_cli.session.jobs import run_session, run_validation
-from prefex_cli.session.settings import (
+from prefex_cli.session.session_settings import (
     ExoSettings,
     ParticipantKind,
     ParticipantSettings,

@@ -58,8 +58,8 @@ from distributed import Client, LocalCluster
 
 from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.simulate import SimulationConfig
-from prefex_cli.sweep.engine import DaskRunner, Runner, SerialRunner, Task, local_cluster
 from prefex_cli.sweep.rows import ChunkRows, run_chunk
+from prefex_cli.sweep.runners import DaskRunner, Runner, SerialRunner, Task, local_cluster
 
 #: The environment this benchmark started with (importing Dask changes none of it): the fresh
 #: plain process's.

@@ -11,7 +11,7 @@
 - ``reference/protocol-keys.md``: every protocol key with its default (a protocol file with no
   keys, as the loader resolves it) and its range (the ranges the loader checks), and its meaning
   (the comment at that key in protocols/ramella2024.yaml, the commented paper protocol); a
-  ``learning`` key's range and meaning come from its declaration (learning/settings.py).
+  ``learning`` key's range and meaning come from its declaration (learning/learner_settings.py).
 - ``evaluation.md``: the tables of the committed result files in bench/results/
   (bench/results.py renders them).
 
@@ -34,7 +34,7 @@ import typer  # noqa: E402
 
 from bench.results import render_evaluation  # noqa: E402
 from prefex_cli.cli.app import app  # noqa: E402
-from prefex_cli.learning.settings import learning_keys  # noqa: E402
+from prefex_cli.learning.learner_settings import learning_keys  # noqa: E402
 from prefex_cli.protocol import protocol_from_text  # noqa: E402
 from prefex_cli.protocol.ranges import RANGES, feature_bound  # noqa: E402
 from prefex_cli.session.options import reference_rows  # noqa: E402

@@ -20,7 +20,12 @@ from .errors import UsageError
 from .log.chain import read_chain
 from .protocol import ProtocolSpec
 from .session.jobs import run_session, run_validation
-from .session.settings import ExoSettings, ParticipantKind, ParticipantSettings, SessionSettings
+from .session.session_settings import (
+    ExoSettings,
+    ParticipantKind,
+    ParticipantSettings,
+    SessionSettings,
+)
 
 MODELS = (ParticipantKind.POWER, ParticipantKind.LINEAR, ParticipantKind.IDEAL)
 

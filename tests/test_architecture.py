@@ -152,6 +152,26 @@ def test_the_checker_sees_an_import_outside_the_only_modules() -> None:
     ) in found
 
 
+def _shared_basenames(paths: list[Path]) -> dict[str, list[str]]:
+    """Module file names held by more than one module (``__init__``/``__main__`` aside)."""
+    where: dict[str, list[str]] = {}
+    for path in paths:
+        if path.name not in ("__init__.py", "__main__.py"):
+            where.setdefault(path.name, []).append(path.relative_to(PACKAGE).as_posix())
+    return {name: sorted(found) for name, found in sorted(where.items()) if len(found) > 1}
+
+
+def test_no_two_modules_share_a_file_name() -> None:
+    """A file's name says what it holds, also out of its folder (a traceback, an editor tab)."""
+    assert _shared_basenames(sorted(PACKAGE.rglob("*.py"))) == {}
+
+
+def test_the_name_check_sees_a_repeated_name() -> None:
+    paths = [PACKAGE / "a" / "summary.py", PACKAGE / "b" / "summary.py", PACKAGE / "a" / "x.py"]
+    paths += [PACKAGE / "a" / "__init__.py", PACKAGE / "b" / "__init__.py"]
+    assert _shared_basenames(paths) == {"summary.py": ["a/summary.py", "b/summary.py"]}
+
+
 def test_the_checker_sees_a_violation(tmp_path: Path) -> None:
     """The rule check itself can fail: a relative import from exo into session is caught."""
     source = "from ...session.clock import Clock\nimport rich\n"

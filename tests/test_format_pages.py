@@ -15,7 +15,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from prefex_cli.analysis.summary import SUMMARY_SCHEMA
+from prefex_cli.analysis.summary_json import SUMMARY_SCHEMA
 from prefex_cli.log.channels import (
     CHANNELS,
     EVENT_SCHEMA,

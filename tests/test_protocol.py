@@ -13,7 +13,7 @@ from prefex_cli.errors import ProtocolError
 from prefex_cli.protocol import TOP_LEVEL_KEYS, ProtocolSpec, load_protocol, protocol_from_text
 from prefex_cli.protocol.ranges import RANGES
 from prefex_cli.session.script import load_script
-from prefex_cli.sweep.spec import load_sweep
+from prefex_cli.sweep.sweep_file import load_sweep
 from prefex_cli.yaml_section import Bound
 
 runner = CliRunner()

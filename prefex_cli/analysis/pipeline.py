@@ -39,11 +39,11 @@ from .inputs import (
     identify,
 )
 from .render.plan import figure_jobs
-from .render.report import build_report
+from .render.report_blocks import build_report
 from .render.tables import build_tables, write_tables
 from .subject import SubjectMetrics
 from .subject_files import Problem, SubjectOutcome, analyze_subject_files, file_problem
-from .summary import RunInfo, build_summary, write_summary
+from .summary_json import RunInfo, build_summary, write_summary
 from .xdf_mocap import XdfOptions
 
 #: progress(what is being done, steps done, steps in all): the total grows once files are

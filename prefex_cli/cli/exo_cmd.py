@@ -12,7 +12,7 @@ import typer
 from .common import as_command, compact_table, console, err_console, protocol_option
 
 if TYPE_CHECKING:
-    from ..exo.check.report import CheckReport
+    from ..exo.check.verdicts import CheckReport
 
 exo_app = typer.Typer(
     help="The networked exoskeleton: a reference device server, keys, and the device check.",

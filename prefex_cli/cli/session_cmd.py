@@ -28,10 +28,10 @@ from ..session.options import (
 )
 from ..session.resume import ResumePlan, inherited_settings, prepare_resume
 from ..session.runner import SessionOutcome
-from ..session.settings import LiveAddress, ParticipantKind, SessionSettings
+from ..session.session_settings import LiveAddress, ParticipantKind, SessionSettings
 from .common import as_command, complete_exo, complete_protocol_file, console, protocol_option
 from .keys import TerminalKeys
-from .live import FastProgress, LiveDisplay, preferred_because
+from .live_display import FastProgress, LiveDisplay, preferred_because
 
 KEYS_HELP = (
     "Keys during a session: A / B the participant preferred the first / second profile, = about "

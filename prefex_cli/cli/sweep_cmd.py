@@ -15,9 +15,9 @@ from ..errors import UsageError
 from .common import as_command, compact_table, console, err_console
 
 if TYPE_CHECKING:
-    from ..sweep.engine import SweepProgress
-    from ..sweep.spec import SweepSpec
-    from ..sweep.summary import CellSummary
+    from ..sweep.cell_estimates import CellSummary
+    from ..sweep.runners import SweepProgress
+    from ..sweep.sweep_file import SweepSpec
 
 
 def register(app: typer.Typer) -> None:
@@ -82,11 +82,11 @@ def sweep_command(
         if serial and scheduler is not None:
             raise UsageError("--serial and --scheduler exclude each other; give one")
         try:
-            from ..sweep.engine import DaskCluster, SerialRunner, participants_on_disk, run_sweep
-            from ..sweep.report import write_report
-            from ..sweep.spec import load_sweep
+            from ..sweep.cell_estimates import summarize, summary_document
+            from ..sweep.report_html import write_report
+            from ..sweep.runners import DaskCluster, SerialRunner, participants_on_disk, run_sweep
             from ..sweep.store import open_store
-            from ..sweep.summary import summarize, summary_document
+            from ..sweep.sweep_file import load_sweep
         except ImportError as exc:
             raise UsageError(
                 f"prefex sweep needs the sweep extra ({exc.name} is missing): "
@@ -191,8 +191,8 @@ def _progress() -> Progress:
 
 
 def _answer(spec: SweepSpec, cells: list[CellSummary]) -> Table:
-    from ..sweep.report import plus_minus
-    from ..sweep.spec import describe_value
+    from ..sweep.report_html import plus_minus
+    from ..sweep.sweep_file import describe_value
 
     # compact, as prefex simulate's: the axes by their short names, one space between columns,
     # so that a log or an 80-column terminal shows every figure whole

@@ -23,8 +23,8 @@ from .belief import ParticleBelief
 from .decision import RewardChunk, RewardSummary, normalized_utilities, summarize_rewards
 from .ideal import CHUNK, REWARD_CACHE_ENTRIES, IdealPointBelief
 from .models import LearningModel
+from .posterior_summary import weighted_quantiles
 from .sampling import systematic_resample
-from .summary import weighted_quantiles
 
 
 class Families:

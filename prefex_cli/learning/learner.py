@@ -46,6 +46,7 @@ from .decision import RewardChunk, RewardSummary, summarize_rewards
 from .fit import FitCheck, fit_check
 from .graded import GRADES, no_preference_log_probability
 from .ideal import CHUNK, IdealPointBelief
+from .learner_settings import LearnerSettings, LearningMode
 from .likelihood import answer_code, require_equal_delta
 from .models import LearningModel
 from .nopreference import (
@@ -56,13 +57,12 @@ from .nopreference import (
     predictive_check,
 )
 from .pairs import candidate_pairs
+from .posterior_summary import BeliefSummary, best_probabilities, mean_direction, summarize
 from .result import LearningResult
 from .schedule import AcquisitionSchedule
-from .settings import LearnerSettings, LearningMode
 from .snapshot import LearnerSnapshot
 from .stopping import StopDecision
 from .streams import Purpose, RandomStreams
-from .summary import BeliefSummary, best_probabilities, mean_direction, summarize
 
 SNAPSHOT_SAMPLES = 200
 TOP_PROFILES = 5

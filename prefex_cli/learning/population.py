@@ -36,9 +36,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import logsumexp
 
+from .learner_settings import BETA_PRIOR_RANGE
 from .likelihood import signed_log_likelihood
 from .sampling import uniform_sphere
-from .settings import BETA_PRIOR_RANGE
 
 DEFAULT_BOX = (0.5, 20.0)
 #: the beta grid: 48 equal steps of log beta across the default box, 9 more on either side

@@ -157,7 +157,7 @@ class _Leg:
 
 class LiveChannels:
     """Computes and publishes the derived channels; a session Publisher (event, telemetry)
-    that also hears the phase, the countdown ticks and pauses (session/live.py)."""
+    that also hears the phase, the countdown ticks and pauses (session/live_view.py)."""
 
     def __init__(
         self,
@@ -196,7 +196,7 @@ class LiveChannels:
         for side, name in enumerate(self._legs):
             self._leg_telemetry(name, side, block, int(clock_offset_ns))
 
-    # -- what the display hears too (session/live.py) ------------------------------------
+    # -- what the display hears too (session/live_view.py) ------------------------------------
 
     def phase(
         self,

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..errors import SessionFileError
-from ..learning.settings import parse_learning
+from ..learning.learner_settings import parse_learning
 from ..profiles import PERTURBATION_GROUPS, FeatureSpace, LobeShape, Smoothing, TorqueProfile
 from ..records.features import FEATURE_NAMES
 from ..yaml_section import Section, check_number, load_yaml_mapping, mapping_items

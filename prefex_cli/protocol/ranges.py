@@ -1,7 +1,7 @@
 """The documented range of every protocol value, and the checks of values against each other.
 
 ``RANGES`` bounds each number of a protocol file outside its ``learning`` section (that section
-is the learning core's, learning/settings.py), ``FEATURE_BOUNDS`` what a feature may be in
+is the learning core's, learning/learner_settings.py), ``FEATURE_BOUNDS`` what a feature may be in
 ``features.ranges`` and in every profile of the file. docs/reference/protocol-keys.md lists the
 same ranges (generated from them). Then the values against each other: the lobes of every
 grid profile must not overlap, a trial must hold the assistance ramps, a study day must hold

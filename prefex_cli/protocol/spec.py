@@ -7,7 +7,7 @@ import enum
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from ..learning.settings import LearnerSettings
+from ..learning.learner_settings import LearnerSettings
 from ..profiles import PERTURBATION_GROUPS, FeatureSpace, LobeShape, TorqueLimit, TorqueProfile
 from ..records.features import FEATURE_NAMES
 

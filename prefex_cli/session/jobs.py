@@ -38,7 +38,7 @@ from ..records.events import Abort, Error, SessionEnd, SessionStart
 from ..records.session import ProfileRecord, Seeds, SegmentRecord, SessionKind, ValidationSource
 from .comparison import ComparisonRunner
 from .frontend import NoInput, NullObserver, OperatorInput, SessionObserver
-from .live import LiveObserver, open_live
+from .live_view import LiveObserver, open_live
 from .parts import (
     lsl_publishers,
     make_clock,
@@ -52,7 +52,7 @@ from .parts import (
 from .phases import LIVE_STEP_S, PhaseDriver, Publisher
 from .resume import ResumePlan
 from .runner import FAMILIARIZATION_ID, SessionOutcome, SessionRunner
-from .settings import SessionSettings
+from .session_settings import SessionSettings
 from .validation import ValidationResult, plan_validation, walk_validation
 
 

@@ -1,7 +1,7 @@
 """Every option of ``prefex session`` and ``prefex validate``, declared once.
 
 A :class:`SessionOption` says what the option is (its flags, type, default and help), where
-:class:`~prefex_cli.session.settings.SessionSettings` holds it, how a resumed segment and a
+:class:`~prefex_cli.session.session_settings.SessionSettings` holds it, how a resumed segment and a
 validation inherit it, and where the session file records it. Everything else derives from
 the table :data:`SESSION_OPTIONS`:
 
@@ -32,7 +32,7 @@ from ..protocol import ProtocolSpec, load_protocol, recorded_protocol
 from ..records.events import Phase, PhaseStart
 from ..records.features import FEATURE_NAMES
 from ..records.session import ClockKind, ExoKind
-from .settings import LiveAddress, ParticipantKind, SessionSettings, subject_walker_seed
+from .session_settings import LiveAddress, ParticipantKind, SessionSettings, subject_walker_seed
 
 
 class OnResume(enum.StrEnum):

@@ -39,7 +39,7 @@ from ..records.session import (
 from .comparison import ParticipantFor
 from .frontend import OperatorInput, SessionObserver
 from .options import options_record
-from .settings import ParticipantSettings, SessionSettings
+from .session_settings import ParticipantSettings, SessionSettings
 
 
 def resolve_seed(seed: int | None) -> int:

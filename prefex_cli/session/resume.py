@@ -35,7 +35,7 @@ from ..log.reader import read_session
 from ..log.salvage import SalvageReport, salvage
 from ..records.session import ClockKind, SegmentRecord, SessionKind
 from .options import SessionOptions, settings_from_record
-from .settings import SessionSettings
+from .session_settings import SessionSettings
 
 
 @dataclass(frozen=True)

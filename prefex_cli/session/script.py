@@ -35,7 +35,7 @@ from .frontend import OperatorInput, SessionObserver
 from .jobs import run_session, run_validation
 from .options import SessionOptions
 from .resume import ResumePlan, prepare_resume
-from .settings import (
+from .session_settings import (
     ExoSettings,
     ParticipantKind,
     ParticipantSettings,

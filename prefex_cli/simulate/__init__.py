@@ -2,8 +2,8 @@
 
 Composition. May import: the ground floor, the domain, learning/ and participants.
 
-config.py: the study (SimulationConfig); engine.py: one participant and the whole study;
-metrics.py: the traces, per-comparison figures and the report.
+config.py: the study (SimulationConfig); simulated_study.py: one participant and the whole
+study; metrics.py: the traces, per-comparison figures and the report.
 
 Participant p (p = 0..N-1) gets, from the run's seed and p alone: a fresh batch drawn with the
 protocol (``generate_batch`` with a per-participant seed), a hidden w* uniform on the unit
@@ -30,8 +30,8 @@ every later k repeats the values at the stop (``stopped_at``: comparisons walked
 """
 
 from .config import PREFERENCES, SimulationConfig, check_weights
-from .engine import ProgressCallback, participant_seed, run_participant, simulate
 from .metrics import ComparisonMetrics, ParticipantTrace, SimulationReport, aggregate, linear_fit
+from .simulated_study import ProgressCallback, participant_seed, run_participant, simulate
 
 __all__ = [
     "PREFERENCES",

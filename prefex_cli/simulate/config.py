@@ -9,9 +9,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InvalidSetting, UsageError
+from ..learning.learner_settings import LEARNING_MODES, LearnerSettings
 from ..learning.models import LEARNING_MODELS, LearningModel
 from ..learning.schedule import check_schedule
-from ..learning.settings import LEARNING_MODES, LearnerSettings
 from ..learning.stopping import StopRule
 from ..participants import AnswerModel
 from ..protocol import ProtocolSpec

@@ -31,7 +31,7 @@ import pyarrow.parquet as pq
 
 from ..errors import PrefexError
 from .rows import TRACE_COLUMNS, ChunkRows
-from .spec import Cell, SweepSpec, describe_value
+from .sweep_file import Cell, SweepSpec, describe_value
 
 _CHUNK_NAME = re.compile(r"^p(\d{6,})-(\d{6,})\.parquet$")
 RESULTS = "results.parquet"

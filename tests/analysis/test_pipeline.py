@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from prefex_cli.analysis.pipeline import AnalysisResult, analyze_paths
-from prefex_cli.analysis.summary import SUMMARY_SCHEMA
+from prefex_cli.analysis.summary_json import SUMMARY_SCHEMA
 from prefex_cli.records.events import AnswerTaken
 from prefex_cli.records.features import FEATURE_NAMES
 from tests.support.mvnx_fixture import write_mvnx

@@ -13,7 +13,7 @@ from pathlib import Path
 from rich.console import Console
 
 from prefex_cli.answers import Answer
-from prefex_cli.cli.live import LiveDisplay, clock_text
+from prefex_cli.cli.live_display import LiveDisplay, clock_text
 from prefex_cli.exo.device import LinkState
 from prefex_cli.log.reader import read_session
 from prefex_cli.protocol import ProtocolSpec, load_protocol
@@ -22,7 +22,7 @@ from prefex_cli.records.telemetry import TelemetryBlock
 from prefex_cli.session.comparison import LATE_ANSWER_GRACE_S, LATE_ANSWER_PROMPT
 from prefex_cli.session.frontend import PhaseInfo, ScriptedKeys
 from prefex_cli.session.jobs import run_session
-from prefex_cli.session.settings import ParticipantKind
+from prefex_cli.session.session_settings import ParticipantKind
 from tests.session.conftest import settings_for
 
 

@@ -7,7 +7,7 @@ import io
 
 from rich.console import Console
 
-from prefex_cli.cli.live import PANEL_WIDTH, LiveDisplay
+from prefex_cli.cli.live_display import PANEL_WIDTH, LiveDisplay
 from prefex_cli.records.events import Phase
 from prefex_cli.records.features import FEATURE_NAMES
 from prefex_cli.session.comparison import ANSWER_PROMPT

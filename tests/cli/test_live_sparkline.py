@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from prefex_cli.cli.live import _BARS, sparkline
+from prefex_cli.cli.live_display import _BARS, sparkline
 
 
 def test_nan_is_a_gap_and_the_rest_is_scaled() -> None:

@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from prefex_cli.cli.app import app
-from prefex_cli.learning.settings import LearnerSettings
+from prefex_cli.learning.learner_settings import LearnerSettings
 from prefex_cli.protocol import load_protocol
 
 ROOT = Path(__file__).resolve().parents[2]

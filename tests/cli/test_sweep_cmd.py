@@ -218,8 +218,8 @@ def test_the_shipped_example_runs_with_one_participant_per_cell(tmp_path: Path) 
 def test_a_cell_finished_out_of_order_says_the_bars_count(tmp_path: Path) -> None:
     """On a cluster cell 2 can finish first: its line says cells 1/4, as the bar does."""
     from prefex_cli.cli.sweep_cmd import cell_done_line, cells_text
-    from prefex_cli.sweep.engine import SweepProgress
-    from prefex_cli.sweep.spec import load_sweep
+    from prefex_cli.sweep.runners import SweepProgress
+    from prefex_cli.sweep.sweep_file import load_sweep
 
     spec = load_sweep(write_sweep(tmp_path))
     state = SweepProgress(1, 4, 6, 24, 6, 1.0, finished_cell=1)

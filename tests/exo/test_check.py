@@ -21,9 +21,9 @@ import pytest
 from prefex_cli.exo.check import measure
 from prefex_cli.exo.check.in_process import unchecked_profile
 from prefex_cli.exo.check.probe import WireProbe, try_wrong_key, try_wrong_proof
-from prefex_cli.exo.check.report import CheckReport, Item, Verdict
 from prefex_cli.exo.check.run import CheckSettings, run_check
 from prefex_cli.exo.check.target import in_process
+from prefex_cli.exo.check.verdicts import CheckReport, Item, Verdict
 from prefex_cli.exo.link.auth import write_key_file
 from prefex_cli.exo.plugins import EXOSKELETON_GROUP, installed
 from prefex_cli.profiles import TorqueProfile

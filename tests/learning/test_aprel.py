@@ -7,7 +7,7 @@ import numpy as np
 from prefex_cli.answers import Answer
 from prefex_cli.learning.aprel import APREL_DEFAULT_BETA, APREL_SAMPLES, AprelBelief
 from prefex_cli.learning.learner import Learner
-from prefex_cli.learning.settings import LearnerSettings
+from prefex_cli.learning.learner_settings import LearnerSettings
 from prefex_cli.learning.streams import RandomStreams
 
 

@@ -7,13 +7,13 @@ import pytest
 
 from prefex_cli.learning.belief import ParticleBelief
 from prefex_cli.learning.likelihood import log_likelihood
+from prefex_cli.learning.posterior_summary import best_probabilities, mean_direction, summarize
 from prefex_cli.learning.sampling import (
     chain_effective_sample_size,
     systematic_resample,
     uniform_sphere,
 )
 from prefex_cli.learning.streams import RandomStreams
-from prefex_cli.learning.summary import best_probabilities, mean_direction, summarize
 
 
 def _answers(

@@ -1,5 +1,5 @@
-"""Each learner setting is declared once (learning/settings.py): the protocol section's keys,
-the document, the checks and the key reference all follow the declarations."""
+"""Each learner setting is declared once (learning/learner_settings.py): the protocol section's
+keys, the document, the checks and the key reference all follow the declarations."""
 
 from __future__ import annotations
 
@@ -8,7 +8,12 @@ from pathlib import Path
 import pytest
 
 from prefex_cli.errors import InvalidSetting
-from prefex_cli.learning.settings import LearnerSettings, LearningMode, Listed, learning_keys
+from prefex_cli.learning.learner_settings import (
+    LearnerSettings,
+    LearningMode,
+    Listed,
+    learning_keys,
+)
 from prefex_cli.protocol import protocol_from_text
 
 REFERENCE = Path(__file__).resolve().parents[2] / "docs" / "reference" / "protocol-keys.md"

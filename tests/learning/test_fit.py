@@ -10,8 +10,8 @@ import yaml
 
 from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, fit_check
 from prefex_cli.learning.learner import Learner
+from prefex_cli.learning.learner_settings import LearnerSettings, parse_learning
 from prefex_cli.learning.models import LearningModel
-from prefex_cli.learning.settings import LearnerSettings, parse_learning
 from prefex_cli.yaml_section import Section
 
 

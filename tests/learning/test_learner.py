@@ -11,7 +11,7 @@ from prefex_cli.answers import Answer
 from prefex_cli.batch import generate_batch
 from prefex_cli.errors import UsageError
 from prefex_cli.learning.learner import Learner
-from prefex_cli.learning.settings import LearnerSettings, LearningMode
+from prefex_cli.learning.learner_settings import LearnerSettings, LearningMode
 from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.records.features import FEATURE_NAMES
 from tests.support.snapshots import same_snapshot

@@ -10,7 +10,7 @@ from prefex_cli.answers import Answer
 from prefex_cli.batch import generate_batch
 from prefex_cli.learning.acquisition import REWARD_ACQUISITION_NAMES
 from prefex_cli.learning.learner import Learner
-from prefex_cli.learning.settings import LearnerSettings
+from prefex_cli.learning.learner_settings import LearnerSettings
 from prefex_cli.learning.stopping import StopDecision, StopRule
 from prefex_cli.protocol import ProtocolSpec
 from tests.support.snapshots import same_snapshot

@@ -12,6 +12,7 @@ import pytest
 from prefex_cli.errors import ProtocolError, UsageError
 from prefex_cli.learning.fit import NO_PREFERENCE_BAYES_FACTOR, NO_PREFERENCE_MESSAGE, fit_check
 from prefex_cli.learning.learner import Learner
+from prefex_cli.learning.learner_settings import LearnerSettings
 from prefex_cli.learning.models import LearningModel
 from prefex_cli.learning.nopreference import (
     mixture_log_predictive,
@@ -19,7 +20,6 @@ from prefex_cli.learning.nopreference import (
     no_preference_probability,
     predictive_check,
 )
-from prefex_cli.learning.settings import LearnerSettings
 from prefex_cli.learning.stopping import AUTO_STOP, MEASURED_LENGTHS, NO_PREFERENCE_STOP, StopRule
 from prefex_cli.protocol import protocol_from_text
 

@@ -8,13 +8,13 @@ import pytest
 from prefex_cli.answers import Answer
 from prefex_cli.errors import UsageError
 from prefex_cli.learning.learner import Learner
+from prefex_cli.learning.learner_settings import LearnerSettings
 from prefex_cli.learning.schedule import (
     FIXED_BETA_SCHEDULE,
     AcquisitionSchedule,
     check_schedule,
     resolve_schedule,
 )
-from prefex_cli.learning.settings import LearnerSettings
 
 
 def test_stages_choose_the_queries_in_order() -> None:

@@ -10,8 +10,8 @@ from typer.testing import CliRunner
 
 from prefex_cli.cli.app import app
 from prefex_cli.errors import InvalidSetting, ProtocolError
+from prefex_cli.learning.learner_settings import LearnerSettings
 from prefex_cli.learning.models import LearningModel
-from prefex_cli.learning.settings import LearnerSettings
 from prefex_cli.learning.stopping import AUTO_STOP, NO_STOP, StopRule
 from prefex_cli.protocol import protocol_from_text
 

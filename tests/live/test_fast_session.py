@@ -15,7 +15,7 @@ from prefex_cli.log.channels import CHANNELS, EVENTS_TOPIC, LEARNING_TOPIC, TELE
 from prefex_cli.log.reader import read_session
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.session.jobs import run_session
-from prefex_cli.session.settings import (
+from prefex_cli.session.session_settings import (
     ParticipantKind,
     ParticipantSettings,
     SessionSettings,

@@ -12,7 +12,7 @@ import pytest
 
 from prefex_cli.live.derived import DERIVED_CHANNELS
 from prefex_cli.log.channels import CHANNELS
-from prefex_cli.session.live import LAYOUT_PATH
+from prefex_cli.session.live_view import LAYOUT_PATH
 
 REPO = Path(__file__).resolve().parents[2]
 LAYOUT = json.loads((REPO / LAYOUT_PATH).read_text(encoding="utf-8"))

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from prefex_cli.cli.app import app
 from prefex_cli.errors import UsageError
 from prefex_cli.live.foxglove import FoxgloveLive
-from prefex_cli.session.settings import LiveAddress
+from prefex_cli.session.session_settings import LiveAddress
 
 runner = CliRunner()
 

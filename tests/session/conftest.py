@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from prefex_cli.protocol import ProtocolSpec, load_protocol
-from prefex_cli.session.settings import (
+from prefex_cli.session.session_settings import (
     ExoSettings,
     ParticipantKind,
     ParticipantSettings,

@@ -12,8 +12,8 @@ from prefex_cli.answers import Answer
 from prefex_cli.batch import generate_batch
 from prefex_cli.learning.fit import FitCheck
 from prefex_cli.learning.learner import Learner
+from prefex_cli.learning.learner_settings import LearnerSettings
 from prefex_cli.learning.result import LearningResult
-from prefex_cli.learning.settings import LearnerSettings
 from prefex_cli.learning.snapshot import LearnerSnapshot
 from prefex_cli.learning.stopping import StopDecision
 from prefex_cli.protocol import ProtocolSpec

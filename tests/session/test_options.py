@@ -26,7 +26,7 @@ from prefex_cli.session.options import (
     settings_from_record,
 )
 from prefex_cli.session.resume import prepare_resume
-from prefex_cli.session.settings import ParticipantKind, subject_walker_seed
+from prefex_cli.session.session_settings import ParticipantKind, subject_walker_seed
 
 from .conftest import settings_for
 

@@ -33,7 +33,7 @@ from prefex_cli.session.frontend import RecordingObserver, ScriptedKeys
 from prefex_cli.session.jobs import learner_for, run_session, run_validation
 from prefex_cli.session.options import SessionOptions
 from prefex_cli.session.resume import prepare_resume
-from prefex_cli.session.settings import ParticipantKind
+from prefex_cli.session.session_settings import ParticipantKind
 
 from .conftest import settings_for
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from prefex_cli.cli.live import learning_table
+from prefex_cli.cli.live_display import learning_table
 from prefex_cli.log.reader import read_session
 from prefex_cli.records.events import SessionEnd
 from prefex_cli.session.frontend import LearningShown

@@ -28,7 +28,7 @@ from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.records.events import Phase, SessionEnd, SessionStart
 from prefex_cli.records.session import SessionKind, SessionMetadata
 from prefex_cli.session.frontend import NoInput, NullObserver, PhaseInfo, SessionObserver
-from prefex_cli.session.live import LiveObserver
+from prefex_cli.session.live_view import LiveObserver
 from prefex_cli.session.phases import LIVE_STEP_S, PhaseDriver, Publisher
 
 PHASES: tuple[tuple[Phase, float, bool], ...] = (

@@ -7,9 +7,9 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from prefex_cli.sweep.engine import DaskCluster, SerialRunner, SweepProgress, run_sweep
-from prefex_cli.sweep.spec import load_sweep
+from prefex_cli.sweep.runners import DaskCluster, SerialRunner, SweepProgress, run_sweep
 from prefex_cli.sweep.store import SweepFolderError, open_store
+from prefex_cli.sweep.sweep_file import load_sweep
 from tests.support.sweeps import TINY, write_sweep
 
 

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from prefex_cli.errors import ProtocolError
-from prefex_cli.sweep.spec import chunks, load_sweep
+from prefex_cli.sweep.sweep_file import chunks, load_sweep
 from tests.support.sweeps import PAPER_PROTOCOL, TINY, write_sweep
 
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from prefex_cli.sweep.cell_estimates import summarize_cell
 from prefex_cli.sweep.rows import ChunkRows
-from prefex_cli.sweep.spec import Cell, SweepSpec, load_sweep
-from prefex_cli.sweep.summary import summarize_cell
+from prefex_cli.sweep.sweep_file import Cell, SweepSpec, load_sweep
 from tests.support.sweeps import write_sweep
 
 

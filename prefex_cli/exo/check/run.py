@@ -62,8 +62,8 @@ from ..link.wire import ErrorCode, MessageType
 from . import measure
 from .in_process import ExoskeletonProbe
 from .probe import Reply, WireProbe, now_s, try_wrong_key, try_wrong_proof
-from .report import CheckReport, Item, Value, Verdict
 from .target import CheckTarget
+from .verdicts import CheckReport, Item, Value, Verdict
 
 Progress = Callable[[str], None]
 

@@ -24,8 +24,8 @@ from .. import __version__
 from ..report.document import Block, render_html
 from ..report.figure_file import FigureFile
 from ..report.figure_style import Margins, new_figure, save, styled, subject_color
-from .spec import SweepSpec, describe_value
-from .summary import BOOTSTRAP, CellSummary, Estimate
+from .cell_estimates import BOOTSTRAP, CellSummary, Estimate
+from .sweep_file import SweepSpec, describe_value
 
 LINE_STYLES = ("-", "--", ":", "-.")
 SIMULATED = (

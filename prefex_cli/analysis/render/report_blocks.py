@@ -15,7 +15,7 @@ from ...report.document import Block
 from ...report.figure_file import FigureFile
 from ..group import GroupMetrics
 from ..subject import SubjectMetrics
-from ..summary import RunInfo
+from ..summary_json import RunInfo
 from .captions import data_source_lines, describe_test
 from .report_text import METHOD_NOTES, TABLE2_NOTE
 from .tables import cell, source

@@ -21,8 +21,8 @@ from ..errors import PrefexError
 from ..failpoints import failpoint
 from ..simulate import SimulationConfig
 from .rows import ChunkRows, run_chunk
-from .spec import SweepSpec, chunks
 from .store import SweepStore
+from .sweep_file import SweepSpec, chunks
 
 if TYPE_CHECKING:
     from distributed import Client, LocalCluster

@@ -15,7 +15,7 @@ from ..live.derived import DERIVED_CHANNELS, LiveChannels
 from ..live.foxglove import FAST_BACKLOG, REAL_TIME_BACKLOG, FoxgloveLive
 from ..records.telemetry import TelemetryBlock
 from .frontend import AnswerShown, LearningShown, PhaseInfo, SessionObserver
-from .settings import SessionSettings
+from .session_settings import SessionSettings
 
 #: Where the layout for the experimenter is, in the repository.
 LAYOUT_PATH = "foxglove/prefex-layout.json"

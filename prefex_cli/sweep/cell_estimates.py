@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from .. import __version__
 from .rows import ChunkRows
-from .spec import Cell, SweepSpec, Target
+from .sweep_file import Cell, SweepSpec, Target
 
 BOOTSTRAP = 500
 

@@ -30,6 +30,7 @@ from prefex_cli.clock import RealClock
 from prefex_cli.exo.link.client import NetworkExo
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 from tests.support.device_process import DeviceProcess
 from tests.support.flood import FloodProcess
 
@@ -41,7 +42,7 @@ HANDSHAKE_TARGET_S = 1.0
 def live_session(device: DeviceProcess, duration_s: float) -> dict[str, Any]:
     """Assist for ``duration_s``; the device's largest heartbeat gap and any faults."""
     device.wait_free()  # the last handshake let go
-    exo = NetworkExo(device.address, KEY, ProtocolSpec(), RealClock())
+    exo = NetworkExo(device.address, KEY, device_spec(ProtocolSpec()), RealClock())
     faults_before = len(device.session().faults)
     try:
         exo.set_profile(PROFILE)

@@ -26,7 +26,6 @@ from typing import Any
 import numpy as np
 
 from prefex_cli.clock import RealClock
-from prefex_cli.exo.device import DeviceSpec
 from prefex_cli.exo.hardware.backend import HardwareContext, HipReading
 from prefex_cli.exo.hardware.kit import HardwareExo
 from prefex_cli.exo.hardware.walker_backend import WalkerBackend
@@ -34,6 +33,7 @@ from prefex_cli.exo.link.messages import Assist, Message, SetProfile, StateReaso
 from prefex_cli.exo.server.server import DeviceServer, ServerConfig
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 from tests.support.link_harness import KEY, RawHost
 
 PROTOCOL = ProtocolSpec()
@@ -64,10 +64,10 @@ class RecordingBackend(WalkerBackend):
 
 def _device(hold_s: float, pipe: multiprocessing.connection.Connection) -> None:
     clock = RealClock()
-    spec = DeviceSpec.of(PROTOCOL)
+    spec = device_spec(PROTOCOL)
     backend = RecordingBackend(HardwareContext(spec, clock, 0))
     kit = HardwareExo(spec, clock, backend).start()
-    server = DeviceServer(PROTOCOL, KEY, ServerConfig(), hardware=kit).start()
+    server = DeviceServer(device_spec(PROTOCOL), KEY, ServerConfig(), hardware=kit).start()
     pipe.send(server.port)
     deadline = time.monotonic() + hold_s + 30.0
     while time.monotonic() < deadline and not any(

@@ -28,13 +28,14 @@ from prefex_cli.exo.link.client import NetworkExo
 from prefex_cli.exo.server.server import DeviceServer, ServerConfig
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 
 KEY = bytes(range(32))
 PROFILE = TorqueProfile((7.0, 12.0, 15.0, 7.0, 58.0, 15.0), id=1)
 
 
 def _serve(clock: RealClock, port_out: multiprocessing.connection.Connection) -> None:
-    server = DeviceServer(ProtocolSpec(), KEY, ServerConfig(), clock=clock).start()
+    server = DeviceServer(device_spec(ProtocolSpec()), KEY, ServerConfig(), clock=clock).start()
     port_out.send(server.port)
     signal.sigwait([signal.SIGTERM])
     server.stop()
@@ -65,7 +66,11 @@ def run(duration_s: float) -> dict[str, float | int]:
     port = receive_end.recv()
     receipts = _Receipts()
     exo = NetworkExo(
-        f"tcp://127.0.0.1:{port}", KEY, ProtocolSpec(), clock, telemetry_listener=receipts
+        f"tcp://127.0.0.1:{port}",
+        KEY,
+        device_spec(ProtocolSpec()),
+        clock,
+        telemetry_listener=receipts,
     )
     read = 0
     try:

@@ -48,6 +48,7 @@ from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.records.events import EventData, Phase, PhaseStart, SessionEnd, SessionStart
 from prefex_cli.records.session import SessionKind, SessionMetadata
 from prefex_cli.records.telemetry import TelemetryBlock
+from prefex_cli.session.device_spec import device_spec
 from prefex_cli.session.frontend import NoInput, NullObserver, PhaseInfo
 from prefex_cli.session.phases import PhaseDriver, Publisher
 
@@ -105,7 +106,7 @@ def run(duration_s: float, subject: str | None) -> dict[str, Any]:
         streams = LslStreams(spec)
         consumers = start_consumers(subject)
         wait_connected(streams)
-    exo = SimulatedExo(ProtocolSpec(), RealClock(), seed=2)
+    exo = SimulatedExo(device_spec(ProtocolSpec()), RealClock(), seed=2)
     folder = Path(tempfile.mkdtemp(prefix="bench-lsl-"))
     origin_ns = exo.clock.origin_ns
     metadata = SessionMetadata(SessionKind.SESSION, "B1", origin_ns=origin_ns)
@@ -148,7 +149,7 @@ def publish_alone(blocks: int = 2000) -> dict[str, float]:
         f"alone{uuid.uuid4().hex[:8]}", "sim", "a.mcap", "session", "b", None, 500.0, "b"
     )
     streams = LslStreams(spec)
-    exo = SimulatedExo(ProtocolSpec(), RealClock(), seed=4)
+    exo = SimulatedExo(device_spec(ProtocolSpec()), RealClock(), seed=4)
     exo.advance_to(blocks * 0.05)
     block = exo.read_telemetry()
     publisher = LslPublisher(streams, measure_mapping(exo.clock.now_s, streams.local_clock), 0)

@@ -31,16 +31,21 @@ from prefex_cli.exo.sim.simulated import RealTimeDriver, SimulatedExo
 from prefex_cli.exo.sim.walker import WalkerParams
 from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.records.telemetry import TelemetryBlock
+from prefex_cli.session.device_spec import device_spec
 
 WALK_S = 600.0
 TOLERANCE_S = 0.030
 
 
 def play_session(
-    exo: SimulatedExo, clock: Clock, duration_s: float, read_every_s: float, seed: int = 0
+    exo: SimulatedExo,
+    protocol: ProtocolSpec,
+    clock: Clock,
+    duration_s: float,
+    read_every_s: float,
+    seed: int = 0,
 ) -> tuple[TelemetryBlock, int]:
     """Comparisons A / off / B / answer until ``duration_s``; (telemetry, mocap frames read)."""
-    protocol = exo.protocol
     profiles = generate_batch(protocol.features, protocol.batch_size, seed).profiles
     timing = protocol.timing
     events: list[tuple[float, str, int]] = []
@@ -94,9 +99,11 @@ def phase_scores(exo: SimulatedExo, telemetry: TelemetryBlock) -> tuple[float, f
 def virtual_run() -> dict[str, float]:
     protocol = ProtocolSpec()
     clock = VirtualClock()
-    exo = SimulatedExo(protocol, clock, walker=WalkerParams(stance_swing_ratio=1.4), seed=1)
+    exo = SimulatedExo(
+        device_spec(protocol), clock, walker=WalkerParams(stance_swing_ratio=1.4), seed=1
+    )
     started = time.perf_counter()
-    telemetry, frames = play_session(exo, clock, WALK_S, read_every_s=0.1)
+    telemetry, frames = play_session(exo, protocol, clock, WALK_S, read_every_s=0.1)
     wall_s = time.perf_counter() - started
     rms, recall, false = phase_scores(exo, telemetry)
     return {
@@ -111,9 +118,10 @@ def virtual_run() -> dict[str, float]:
 
 
 def real_run(duration_s: float) -> dict[str, float]:
-    exo = SimulatedExo(ProtocolSpec(), RealClock(), seed=2)
+    protocol = ProtocolSpec()
+    exo = SimulatedExo(device_spec(protocol), RealClock(), seed=2)
     with RealTimeDriver(exo) as driver:
-        play_session(exo, exo.clock, duration_s, read_every_s=0.05)
+        play_session(exo, protocol, exo.clock, duration_s, read_every_s=0.05)
     lateness_ms = 1000.0 * driver.lateness_s()
     return {
         "real_s": duration_s,

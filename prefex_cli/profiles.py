@@ -168,6 +168,21 @@ class TorqueLimit:
 
 
 @dataclass(frozen=True)
+class SafetySpec:
+    """The limits every torque command obeys (a protocol's ``safety:``, a device's own):
+    ``torque_limit_nm`` (Nm, at most 32), ``rate_limit_nm_per_s`` the largest change per second
+    (Nm/s), ``ramp_s`` the crossfade when assistance switches or the profile changes (s)."""
+
+    torque_limit_nm: float = 12.0
+    rate_limit_nm_per_s: float = 200.0
+    ramp_s: float = 0.5
+
+    @property
+    def limit(self) -> TorqueLimit:
+        return TorqueLimit(self.torque_limit_nm)
+
+
+@dataclass(frozen=True)
 class TorqueProfile:
     """One assistance profile: six feature values and an id within its batch.
 

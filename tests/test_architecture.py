@@ -32,7 +32,7 @@ ALLOWED: dict[str, set[str]] = {
     **{room: GROUND for room in GROUND},
     "learning": GROUND,
     **{room: DOMAIN for room in ("profiles", "power", "batch", "batch_export", "protocol")},
-    "exo": DOMAIN - {"learning"},
+    "exo": GROUND | {"profiles"},  # a DeviceSpec, never the protocol (session builds it)
     "participants": DOMAIN - {"learning"},
     "log": DOMAIN - {"learning"},
     "lsl": DOMAIN | {"log"},
@@ -120,6 +120,7 @@ def test_every_room_imports_only_the_rooms_below_it() -> None:
     "room, forbidden",
     [
         ("exo", "session"),
+        ("exo", "protocol"),
         ("learning", "exo"),
         ("learning", "log"),
         ("learning", "session"),

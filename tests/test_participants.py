@@ -31,6 +31,7 @@ from prefex_cli.participants import (
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.records.telemetry import TelemetryBlock
+from prefex_cli.session.device_spec import device_spec
 
 PROTOCOL = ProtocolSpec()
 SPACE = PROTOCOL.features
@@ -88,7 +89,7 @@ def test_ideal_answer_frequencies_match_beta(beta: float) -> None:
 def walked_trials() -> tuple[Trial, Trial]:
     """A and B walked 10 s each by the default subject (stance-to-swing 1.5)."""
     clock = VirtualClock()
-    exo = SimulatedExo(PROTOCOL, clock, walker=WalkerParams(), seed=4)
+    exo = SimulatedExo(device_spec(PROTOCOL), clock, walker=WalkerParams(), seed=4)
     clock.advance(3.0)
     exo.read_telemetry()
     trials = []
@@ -121,7 +122,7 @@ def test_power_answer_frequencies_match_beta(
 
 def test_power_participant_needs_assisted_samples() -> None:
     clock = VirtualClock()
-    exo = SimulatedExo(PROTOCOL, clock)
+    exo = SimulatedExo(device_spec(PROTOCOL), clock)
     clock.advance(2.0)
     with pytest.raises(UsageError) as caught:
         trial_power_ratio(Trial(A, exo.read_telemetry()))

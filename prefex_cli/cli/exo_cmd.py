@@ -74,14 +74,15 @@ def serve(
 
     with as_command():
         from ..clock import RealClock
-        from ..exo.device import DeviceSpec
         from ..exo.hardware.backend import HardwareContext
         from ..exo.hardware.kit import HardwareExo, lateness_summary
         from ..exo.link.auth import load_key
         from ..exo.plugins import open_hardware_backend
         from ..exo.server.server import DeviceServer, ServerConfig, serve_until_interrupted
+        from ..session.device_spec import device_spec
 
         spec = protocol_option(protocol)
+        device = device_spec(spec)
         key = load_key(key_file)
 
         def log(line: str) -> None:
@@ -90,7 +91,6 @@ def serve(
         kit: HardwareExo | None = None
         if hardware is not None:
             clock = RealClock()
-            device = DeviceSpec.of(spec)
             backend = open_hardware_backend(hardware, HardwareContext(device, clock, walker_seed))
             try:
                 kit = HardwareExo(device, clock, backend).start()
@@ -99,7 +99,7 @@ def serve(
                 raise
         try:
             server = DeviceServer(
-                spec,
+                device,
                 key,
                 ServerConfig(host=host, port=port),
                 walker_seed=walker_seed,
@@ -204,14 +204,15 @@ def check(
         from ..exo.check.run import CheckSettings, run_check
         from ..exo.check.target import open_target
         from ..exo.link.auth import load_key
+        from ..session.device_spec import device_spec
 
-        spec = protocol_option(protocol)
+        device = device_spec(protocol_option(protocol))
         key = load_key(key_file) if key_file is not None else None
-        opened = open_target(target, key, spec)
+        opened = open_target(target, key, device)
         try:
             report = run_check(
                 opened,
-                spec,
+                device,
                 CheckSettings(quick=quick),
                 progress=lambda step: err_console.print(f"  {step}", markup=False),
             )

@@ -8,6 +8,8 @@ around a hardware backend's physical I/O. ``link/``: the wire protocol and the h
 client. ``server/``: the reference device, the simulator or the kit behind the wire protocol
 (``prefex exo serve [--hardware]``).
 
-May import: the ground floor and the domain (profiles, protocol). Never session/, log/,
-learning/ or analysis/.
+May import: the ground floor and the domain's profiles (torque profiles, lobe shape, safety
+limits), never the protocol: a device runs on a DeviceSpec (device.py), which the session
+builds from the protocol (session/device_spec.py). Never session/, log/, learning/ or
+analysis/.
 """

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import UsageError
-from .device import DeviceSpec, Exoskeleton
+from .device import Exoskeleton
 from .plugins import ExoContext, open_hardware_backend
 
 
@@ -20,12 +20,10 @@ def open_simulator(arg: str | None, context: ExoContext) -> Exoskeleton:
         raise UsageError(f"--exo sim takes no argument, got {arg!r}")
     walker = WalkerParams.random(
         np.random.default_rng([context.walker_seed, 7]),
-        stride_time_s=context.protocol.stride_time_s,
+        stride_time_s=context.device.stride_time_s,
     )
     if context.clock.is_virtual:
-        return SimulatedExo(
-            context.protocol, context.clock, walker=walker, seed=context.walker_seed
-        )
+        return SimulatedExo(context.device, context.clock, walker=walker, seed=context.walker_seed)
 
     class DrivenSimulatedExo(SimulatedExo):
         """The simulator with its real-time driver, stopped on close."""
@@ -36,9 +34,7 @@ def open_simulator(arg: str | None, context: ExoContext) -> Exoskeleton:
             finally:
                 driver.stop()
 
-    exo = DrivenSimulatedExo(
-        context.protocol, context.clock, walker=walker, seed=context.walker_seed
-    )
+    exo = DrivenSimulatedExo(context.device, context.clock, walker=walker, seed=context.walker_seed)
     driver = RealTimeDriver(exo).start()
     return exo
 
@@ -61,7 +57,7 @@ def open_network(arg: str | None, context: ExoContext) -> Exoskeleton:
             "(make one with `prefex exo keygen --out F`)"
         )
     key = load_key(context.key_file)
-    return NetworkExo(f"tcp://{arg}", key, context.protocol, context.clock)
+    return NetworkExo(f"tcp://{arg}", key, context.device, context.clock)
 
 
 def open_hardware(arg: str | None, context: ExoContext) -> Exoskeleton:
@@ -74,7 +70,7 @@ def open_hardware(arg: str | None, context: ExoContext) -> Exoskeleton:
 
     if not arg:
         raise UsageError("--exo hardware: expected hardware:BACKEND[:CONFIG]")
-    device = DeviceSpec.of(context.protocol)
+    device = context.device
     backend = open_hardware_backend(
         arg, HardwareContext(device, context.clock, context.walker_seed)
     )

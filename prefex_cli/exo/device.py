@@ -22,16 +22,13 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..errors import DeviceError
-from ..profiles import LobeShape, TorqueProfile
+from ..profiles import LobeShape, SafetySpec, TorqueProfile
 from ..records.telemetry import MocapBlock, TelemetryBlock
-
-if TYPE_CHECKING:
-    from ..protocol import ProtocolSpec, SafetySpec
 
 
 class LinkState(enum.StrEnum):
@@ -60,24 +57,18 @@ class DeviceSpec:
 
     ``control_rate_hz`` the controller's rate (Hz), ``stride_time_s`` the phase estimator's
     prior stride (s), ``mocap_rate_hz`` the simulated motion capture's rate (Hz), ``safety``
-    the torque limit (Nm), rate limit (Nm/s) and ramp (s), ``shape`` the lobe shape (%GC).
+    the torque limit (Nm), rate limit (Nm/s) and ramp (s), ``shape`` the lobe shape (%GC),
+    ``protocol_name`` the protocol they come from (named in messages and the device check's
+    report). The defaults are the paper protocol's. The device layer takes this, never the
+    whole protocol: the session builds it (session/device_spec.py).
     """
 
-    safety: SafetySpec
+    safety: SafetySpec = SafetySpec()
     shape: LobeShape = LobeShape()
     control_rate_hz: float = 500.0
     stride_time_s: float = 1.1
     mocap_rate_hz: float = 100.0
-
-    @classmethod
-    def of(cls, protocol: ProtocolSpec) -> DeviceSpec:
-        return cls(
-            protocol.safety,
-            protocol.shape,
-            float(protocol.control_rate_hz),
-            float(protocol.stride_time_s),
-            float(protocol.mocap_rate_hz),
-        )
+    protocol_name: str = "unnamed"
 
 
 class Exoskeleton(Protocol):

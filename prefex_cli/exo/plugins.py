@@ -33,7 +33,6 @@ from typing import Any
 
 from ..clock import Clock
 from ..errors import DeviceError, PrefexError, UsageError
-from ..protocol import ProtocolSpec
 from .device import DeviceSpec, Exoskeleton
 from .hardware.backend import HardwareBackend, HardwareContext
 
@@ -60,20 +59,17 @@ _OPTION = {EXOSKELETON_GROUP: "--exo", HARDWARE_GROUP: "--hardware"}
 class ExoContext:
     """What a host plug-in (``prefex.exoskeletons``) is opened with.
 
-    ``protocol`` is the session's whole protocol (a plug-in needs ``DeviceSpec.of(protocol)``
-    at most), ``clock`` the session clock (a ``VirtualClock`` under ``--fast``: a plug-in that
-    drives real hardware must refuse it with a UsageError), ``key_file`` the ``--key-file``
-    given, ``walker_seed`` the seed of a simulated walker (``--sim-seed``).
+    ``device`` is what a device needs of the session's protocol (its safety, lobe shape,
+    rates, prior stride and the protocol's name), ``clock`` the session clock (a
+    ``VirtualClock`` under ``--fast``: a plug-in that drives real hardware must refuse it with
+    a UsageError), ``key_file`` the ``--key-file`` given, ``walker_seed`` the seed of a
+    simulated walker (``--sim-seed``).
     """
 
-    protocol: ProtocolSpec
+    device: DeviceSpec
     clock: Clock
     key_file: Path | None = None
     walker_seed: int = 0
-
-    @property
-    def device(self) -> DeviceSpec:
-        return DeviceSpec.of(self.protocol)
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from ..learning.learner_settings import LearnerSettings
-from ..profiles import PERTURBATION_GROUPS, FeatureSpace, LobeShape, TorqueLimit, TorqueProfile
+from ..profiles import PERTURBATION_GROUPS, FeatureSpace, LobeShape, SafetySpec, TorqueProfile
 from ..records.features import FEATURE_NAMES
 
 PROTOCOL_FORMAT_VERSION = 1
@@ -68,17 +68,6 @@ class ValidationSpec:
     time_delta_pct: float = 7.0
     signs: SignRule = SignRule.RANDOM
     repeats: int = 1
-
-
-@dataclass(frozen=True)
-class SafetySpec:
-    torque_limit_nm: float = 12.0
-    rate_limit_nm_per_s: float = 200.0
-    ramp_s: float = 0.5
-
-    @property
-    def limit(self) -> TorqueLimit:
-        return TorqueLimit(self.torque_limit_nm)
 
 
 @dataclass(frozen=True)

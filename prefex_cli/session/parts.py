@@ -37,6 +37,7 @@ from ..records.session import (
     ValidationSource,
 )
 from .comparison import ParticipantFor
+from .device_spec import device_spec
 from .frontend import OperatorInput, SessionObserver
 from .options import options_record
 from .session_settings import ParticipantSettings, SessionSettings
@@ -76,7 +77,8 @@ def open_device(settings: SessionSettings, clock: Clock) -> Device:
             f"--key-file {settings.exo.key_file}: the simulator (--exo sim) takes no key; a "
             "key file is for a networked exoskeleton (--exo tcp://HOST:PORT)"
         )
-    context = ExoContext(settings.protocol, clock, settings.exo.key_file, settings.exo.walker_seed)
+    device = device_spec(settings.protocol)
+    context = ExoContext(device, clock, settings.exo.key_file, settings.exo.walker_seed)
     exo = open_exoskeleton(settings.exo.address, context)
     return Device(exo, exo.mocap if isinstance(exo, WithMotionCapture) else None)
 

@@ -28,6 +28,7 @@ from prefex_cli.exo.link.auth import write_key_file
 from prefex_cli.exo.plugins import EXOSKELETON_GROUP, installed
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 from tests.support.faulty_device import CAUGHT_BY, FAULTS, FaultyDevice
 from tests.support.study_day import prefex
 
@@ -176,7 +177,7 @@ def test_the_probe_is_refused_a_wrong_key_and_a_wrong_proof_and_accepted_with_it
     from prefex_cli.exo.server.server import DeviceServer
 
     key = bytes(range(32))
-    server = DeviceServer(ProtocolSpec(), key).start()
+    server = DeviceServer(device_spec(ProtocolSpec()), key).start()
     try:
         assert try_wrong_key(server.address, key).answer == "ERROR BAD_TAG"
         assert try_wrong_proof(server.address, key).answer == "ERROR AUTH_FAILED"
@@ -272,7 +273,7 @@ def test_a_host_reconnecting_before_the_device_noticed_the_drop_finds_it_safe() 
 
     protocol = ProtocolSpec()
     key = bytes(range(32))
-    server = DeviceServer(protocol, key).start()
+    server = DeviceServer(device_spec(protocol), key).start()
     original_end = server._end
 
     def slow_end(*args: object) -> None:
@@ -329,14 +330,14 @@ def test_an_in_process_device_that_steps_and_trusts_the_host_is_caught() -> None
     from prefex_cli.exo.sim.simulated import RealTimeDriver, SimulatedExo
 
     protocol = ProtocolSpec()
-    exo = SimulatedExo(protocol, RealClock())
+    exo = SimulatedExo(device_spec(protocol), RealClock())
     exo.controller.safety = replace(exo.controller.safety, ramp_s=1e-6)
     exo.controller._step_nm = math.inf
     exo.controller.validate_profile = lambda profile: None  # type: ignore[method-assign]
     driver = RealTimeDriver(exo).start()
     target = in_process("broken", (exo, driver.stop))
     try:
-        report = run_check(target, protocol, CheckSettings(quick=True))
+        report = run_check(target, device_spec(protocol), CheckSettings(quick=True))
     finally:
         target.close()
     in_process_failed = {i.key for i in report.items if i.verdict is Verdict.FAIL}
@@ -355,13 +356,13 @@ def test_a_device_that_went_safe_on_its_own_is_re_armed_once_with_a_note() -> No
     from prefex_cli.exo.sim.simulated import RealTimeDriver, SimulatedExo
 
     protocol = ProtocolSpec()
-    exo = SimulatedExo(protocol, RealClock())
+    exo = SimulatedExo(device_spec(protocol), RealClock())
     driver = RealTimeDriver(exo).start()
     timer = threading.Timer(1.2, exo.safe_stop)  # during the steady stretch, before any window
     target = in_process("sim", (exo, driver.stop))
     try:
         timer.start()
-        report = run_check(target, protocol, CheckSettings(quick=True))
+        report = run_check(target, device_spec(protocol), CheckSettings(quick=True))
     finally:
         timer.cancel()
         target.close()

@@ -23,6 +23,7 @@ from prefex_cli.exo.sim.filters import (
 from prefex_cli.exo.sim.simulated import SensorSpec, SimulatedExo
 from prefex_cli.exo.sim.walker import Walker, WalkerParams
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 
 RATE_HZ = 500.0
 RELATIVE = 1e-11
@@ -86,7 +87,9 @@ def test_actuator_lag_matches_lfilter_and_its_step_response() -> None:
 def test_the_simulator_filters_match_lfilter_on_its_own_telemetry() -> None:
     protocol = ProtocolSpec()
     clock = VirtualClock()
-    exo = SimulatedExo(protocol, clock, seed=4, sensors=SensorSpec(torque_noise_nm=0.0))
+    exo = SimulatedExo(
+        device_spec(protocol), clock, seed=4, sensors=SensorSpec(torque_noise_nm=0.0)
+    )
     exo.set_profile(protocol.familiarization.profile)
     exo.set_assistance(True)
     clock.advance(12.0)

@@ -15,7 +15,7 @@ import pytest
 from bench.hardware_loop import run as run_hardware_loop
 from prefex_cli.clock import RealClock, VirtualClock
 from prefex_cli.errors import DeviceError, UsageError
-from prefex_cli.exo.device import DeviceSpec, LinkState
+from prefex_cli.exo.device import LinkState
 from prefex_cli.exo.hardware.backend import HardwareContext, HipReading
 from prefex_cli.exo.hardware.kit import HardwareExo
 from prefex_cli.exo.hardware.walker_backend import WalkerBackend
@@ -24,6 +24,7 @@ from prefex_cli.exo.link.messages import DeviceState, State, StateReason
 from prefex_cli.exo.server.server import DeviceServer
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 from tests.support.device_examples import (
     HARDWARE_BACKEND,
     example_environment,
@@ -31,7 +32,7 @@ from tests.support.device_examples import (
 )
 from tests.support.link_harness import KEY, RawHost
 
-SPEC = DeviceSpec.of(ProtocolSpec())
+SPEC = device_spec(ProtocolSpec())
 STRONG = TorqueProfile((12.0, 12.0, 15.0, 12.0, 58.0, 15.0), id=4)
 
 
@@ -153,7 +154,9 @@ def test_a_failing_backend_behind_the_server_tells_the_host() -> None:
     backend = Recording(HardwareContext(SPEC, clock, 2), fail_after_s=clock.now_s() + 1.0)
     hardware = HardwareExo(SPEC, clock, backend).start()
     lines: list[str] = []
-    server = DeviceServer(ProtocolSpec(), KEY, hardware=hardware, log=lines.append).start()
+    server = DeviceServer(
+        device_spec(ProtocolSpec()), KEY, hardware=hardware, log=lines.append
+    ).start()
     host = RawHost(server.port)
     try:
         host.arm(STRONG)

@@ -26,7 +26,8 @@ from prefex_cli.exo.link.clock_sync import ClockOffsetFilter, round_trip
 from prefex_cli.exo.link.messages import SAMPLE_DTYPE, Auth, Hello, StateReason
 from prefex_cli.exo.link.telemetry_inbox import TelemetryInbox
 from prefex_cli.exo.server.server import ServerConfig
-from prefex_cli.protocol import SafetySpec
+from prefex_cli.protocol import ProtocolSpec, SafetySpec
+from prefex_cli.session.device_spec import device_spec
 from tests.support.link_harness import (
     DEMO,
     KEY,
@@ -50,7 +51,7 @@ TOLERANCE_S = 0.030  # watchdog tick (10 ms) plus scheduling on a loaded 2-core 
 def test_connects_streams_every_sample_and_estimates_the_clock_offset() -> None:
     clock = RealClock()  # shared: the true offset is 0
     with running_server(clock=clock) as server:
-        exo = NetworkExo(server.address, KEY, DEMO, clock)
+        exo = NetworkExo(server.address, KEY, device_spec(DEMO), clock)
         try:
             assert exo.info.torque_limit_nm == 12.0 and exo.info.control_rate_hz == 500.0
             assert exo.link_state() is LinkState.OK
@@ -120,7 +121,7 @@ def test_the_inbox_counts_gaps_and_spots_a_restarted_device() -> None:
 def test_an_unreachable_device() -> None:
     port = free_port()
     with pytest.raises(DeviceError) as caught:
-        NetworkExo(f"tcp://127.0.0.1:{port}", KEY, DEMO, RealClock())
+        NetworkExo(f"tcp://127.0.0.1:{port}", KEY, device_spec(DEMO), RealClock())
     assert str(caught.value) == (
         f"cannot reach the exoskeleton at tcp://127.0.0.1:{port} (connection refused)"
     )
@@ -165,19 +166,19 @@ def test_the_virtual_clock_is_refused() -> None:
     from prefex_cli.clock import VirtualClock
 
     with pytest.raises(UsageError, match="needs the real clock"):
-        NetworkExo("tcp://127.0.0.1:1", KEY, DEMO, VirtualClock())
+        NetworkExo("tcp://127.0.0.1:1", KEY, device_spec(DEMO), VirtualClock())
 
 
 def test_a_wrong_key_is_refused_and_the_server_keeps_serving() -> None:
     with running_server() as server:
         with pytest.raises(AuthenticationError) as caught:
-            NetworkExo(server.address, OTHER_KEY, DEMO, RealClock())
+            NetworkExo(server.address, OTHER_KEY, device_spec(DEMO), RealClock())
         assert str(caught.value) == (
             f"the exoskeleton at {server.address} does not share this "
             "key (its reply failed the HMAC check; check --key-file on "
             "both sides)"
         )
-        good = NetworkExo(server.address, KEY, DEMO, RealClock())
+        good = NetworkExo(server.address, KEY, device_spec(DEMO), RealClock())
         assert good.link_state() is LinkState.OK
         good.close()
 
@@ -194,7 +195,7 @@ def rogue_device(proof_key: bytes, tag_key: bytes) -> tuple[int, threading.Threa
         except AuthenticationError:  # a rogue without the key cannot check the HELLO
             received = None
         nonce = b"\x09" * 32
-        _, hello = channel.encode(device_hello(DEMO, "rogue", nonce, 0.0))
+        _, hello = channel.encode(device_hello(device_spec(DEMO), "rogue", nonce, 0.0))
         sock.sendall(hello)
         if received is not None:
             host_nonce = cast(Hello, received[1]).nonce
@@ -216,11 +217,11 @@ def rogue_device(proof_key: bytes, tag_key: bytes) -> tuple[int, threading.Threa
 def test_the_host_refuses_a_device_that_cannot_prove_the_key() -> None:
     port, thread = rogue_device(OTHER_KEY, OTHER_KEY)  # no key at all
     with pytest.raises(AuthenticationError, match="does not share this key"):
-        NetworkExo(f"tcp://127.0.0.1:{port}", KEY, DEMO, RealClock())
+        NetworkExo(f"tcp://127.0.0.1:{port}", KEY, device_spec(DEMO), RealClock())
     thread.join()
     port, thread = rogue_device(OTHER_KEY, KEY)  # tags right, proof wrong
     with pytest.raises(AuthenticationError) as caught:
-        NetworkExo(f"tcp://127.0.0.1:{port}", KEY, DEMO, RealClock())
+        NetworkExo(f"tcp://127.0.0.1:{port}", KEY, device_spec(DEMO), RealClock())
     assert str(caught.value) == (
         f"the exoskeleton at tcp://127.0.0.1:{port} could not prove it "
         "holds the key (check --key-file on both sides)"
@@ -241,10 +242,12 @@ def test_the_host_refuses_a_device_that_cannot_prove_the_key() -> None:
         ),
     ],
 )
-def test_a_device_that_does_not_fit_the_protocol_is_refused(protocol: object, problem: str) -> None:
+def test_a_device_that_does_not_fit_the_protocol_is_refused(
+    protocol: ProtocolSpec, problem: str
+) -> None:
     with running_server() as server:
         with pytest.raises(DeviceError) as caught:
-            NetworkExo(server.address, KEY, protocol, RealClock())  # type: ignore[arg-type]
+            NetworkExo(server.address, KEY, device_spec(protocol), RealClock())
         assert str(caught.value) == (
             f"the exoskeleton at {server.address} cannot run protocol 'demo': {problem}"
         )
@@ -252,10 +255,10 @@ def test_a_device_that_does_not_fit_the_protocol_is_refused(protocol: object, pr
 
 def test_a_second_host_is_refused_while_the_first_is_alive() -> None:
     with running_server() as server:
-        first = NetworkExo(server.address, KEY, DEMO, RealClock())
+        first = NetworkExo(server.address, KEY, device_spec(DEMO), RealClock())
         try:
             with pytest.raises(DeviceError) as caught:
-                NetworkExo(server.address, KEY, DEMO, RealClock())
+                NetworkExo(server.address, KEY, device_spec(DEMO), RealClock())
             assert str(caught.value) == (
                 f"the exoskeleton at {server.address} is busy: another host is connected "
                 f"({first.local_address} '{default_host_name()}')"
@@ -270,12 +273,14 @@ def test_a_host_taken_over_says_by_whom_and_does_not_fight() -> None:
     learns it from the device (TAKEN_OVER, the second's address and name), stops trying to
     reconnect, and connects again only when told to, once the second has let go."""
     with running_server() as server:
-        first = NetworkExo(server.address, KEY, DEMO, RealClock(), host_name="first")
+        first = NetworkExo(server.address, KEY, device_spec(DEMO), RealClock(), host_name="first")
         try:
             first_address = first.local_address
             first.pause_heartbeats(True)
             wait_for(lambda: server.device.heartbeat_stale(), 10.0)
-            second = NetworkExo(server.address, KEY, DEMO, RealClock(), host_name="second")
+            second = NetworkExo(
+                server.address, KEY, device_spec(DEMO), RealClock(), host_name="second"
+            )
             second_address = second.local_address
             wait_for(lambda: first.link_state() is LinkState.TAKEN_OVER, 10.0)
             assert first.taken_over_by == f"{second_address} 'second'"
@@ -318,7 +323,7 @@ def test_a_host_back_from_a_dropped_link_finds_the_device_taken_and_waits() -> N
     first says TAKEN_OVER and tries no more."""
     with running_server() as server:
         link = CuttableLink(server.port)
-        first = NetworkExo(link.address, KEY, DEMO, RealClock(), host_name="first")
+        first = NetworkExo(link.address, KEY, device_spec(DEMO), RealClock(), host_name="first")
         second: RawHost | None = None
         try:
             link.cut()
@@ -346,7 +351,7 @@ def test_a_host_back_from_a_dropped_link_finds_the_device_taken_and_waits() -> N
 
 def test_a_profile_the_device_refuses_raises_and_changes_nothing() -> None:
     with running_server() as server:
-        exo = NetworkExo(server.address, KEY, DEMO, RealClock())
+        exo = NetworkExo(server.address, KEY, device_spec(DEMO), RealClock())
         try:
             exo.set_profile(PROFILE)
             too_strong = replace(PROFILE, features=(7.0, 12.0, 15.0, 20.0, 58.0, 15.0), id=9)
@@ -367,7 +372,7 @@ def test_a_profile_the_device_refuses_raises_and_changes_nothing() -> None:
 
 def test_heartbeat_loss_ramps_the_torque_to_zero_in_time_and_needs_a_rearm() -> None:
     with running_server(config=ServerConfig()) as server:
-        exo = NetworkExo(server.address, KEY, DEMO, RealClock())
+        exo = NetworkExo(server.address, KEY, device_spec(DEMO), RealClock())
         try:
             exo.set_profile(PROFILE)
             exo.set_assistance(True)
@@ -406,7 +411,7 @@ def test_server_killed_then_restarted(tmp_path: Path) -> None:
     device is SAFE until rearm(); the sample index restart is reported."""
     key_file = auth.write_key_file(tmp_path / "lab.key")
     device = ServerProcess(key_file)
-    exo = NetworkExo(device.address, auth.load_key(key_file), DEMO, RealClock())
+    exo = NetworkExo(device.address, auth.load_key(key_file), device_spec(DEMO), RealClock())
     try:
         exo.set_profile(PROFILE)
         exo.set_assistance(True)

@@ -15,7 +15,6 @@ import pytest
 
 from prefex_cli.clock import VirtualClock
 from prefex_cli.errors import ProtocolError
-from prefex_cli.exo.device import DeviceSpec
 from prefex_cli.exo.hardware.backend import HardwareContext
 from prefex_cli.exo.hardware.kit import HardwareExo
 from prefex_cli.exo.hardware.opensourceleg_backend import LegConfig, read_config
@@ -23,6 +22,7 @@ from prefex_cli.log.chain import read_chain
 from prefex_cli.log.reader import read_session
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 from tests.support.device_examples import REPO
 
 DEMO = REPO / "protocols" / "demo.yaml"
@@ -85,7 +85,7 @@ def test_offline_library_path_feeds_the_walker_and_keeps_the_limit(
     from prefex_cli.exo.hardware.opensourceleg_backend import open_backend
 
     monkeypatch.chdir(tmp_path)
-    spec = DeviceSpec.of(ProtocolSpec())
+    spec = device_spec(ProtocolSpec())
     clock = VirtualClock()
     backend = open_backend(str(write(tmp_path, LEGS)), HardwareContext(spec, clock, 1))
     assert [type(a).__name__ for a in backend.actuators] == [

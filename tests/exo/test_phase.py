@@ -23,13 +23,14 @@ from prefex_cli.exo.sim.simulated import SimulatedExo
 from prefex_cli.exo.sim.walker import Walker, WalkerParams
 from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.records.telemetry import TelemetryBlock
+from prefex_cli.session.device_spec import device_spec
 
 TOLERANCE_S = 0.030
 
 
 def walk(params: WalkerParams, seed: int, duration_s: float) -> tuple[TelemetryBlock, Walker]:
     clock = VirtualClock()
-    exo = SimulatedExo(ProtocolSpec(), clock, walker=params, seed=seed)
+    exo = SimulatedExo(device_spec(ProtocolSpec()), clock, walker=params, seed=seed)
     clock.advance(duration_s)
     return exo.read_telemetry(), exo.walker
 

@@ -24,6 +24,7 @@ from prefex_cli.exo.link.messages import Auth, DeviceHello, Error, Hello, StateR
 from prefex_cli.exo.link.wire import ErrorCode, FrameDecoder, FrameEncoder
 from prefex_cli.exo.server.gatekeeper import PreauthPolicy
 from prefex_cli.exo.server.server import ServerConfig
+from prefex_cli.session.device_spec import device_spec
 from tests.support.device_process import DeviceProcess
 from tests.support.flood import FloodProcess
 from tests.support.link_harness import (
@@ -106,7 +107,7 @@ def test_when_the_slots_are_full_the_address_holding_most_pays() -> None:
 def test_a_host_with_the_key_gets_in_past_a_full_house() -> None:
     with server_with(PreauthPolicy(hello_timeout_s=60.0, max_pending=4)) as server:
         crowd = [silent(server) for _ in range(4)]
-        exo = NetworkExo(server.address, KEY, DEMO, RealClock())
+        exo = NetworkExo(server.address, KEY, device_spec(DEMO), RealClock())
         try:
             assert exo.link_state() is LinkState.OK
         finally:
@@ -170,7 +171,7 @@ def test_a_flood_jams_neither_a_new_host_nor_a_live_session() -> None:
             tries.append(device.handshake_s(5.0))
         assert sum(t is not None for t in tries) >= 19, tries
         assert device.wait_free(10.0)
-        exo = NetworkExo(device.address, KEY, DEMO, RealClock())
+        exo = NetworkExo(device.address, KEY, device_spec(DEMO), RealClock())
         try:
             exo.set_profile(PROFILE)
             exo.set_assistance(True)

@@ -46,6 +46,7 @@ from prefex_cli.exo.link.wire import (
     ProtocolViolation,
     encode_frame,
 )
+from prefex_cli.session.device_spec import device_spec
 from tests.support.link_harness import (
     DEMO,
     KEY,
@@ -71,7 +72,7 @@ def server() -> Iterator[LoggedServer]:
 
 def honest_host_connects(server: LoggedServer) -> None:
     wait_for(lambda: not server.connected, 10.0)
-    exo = NetworkExo(server.address, KEY, DEMO, RealClock())
+    exo = NetworkExo(server.address, KEY, device_spec(DEMO), RealClock())
     try:
         assert exo.link_state() is LinkState.OK
     finally:
@@ -328,11 +329,11 @@ def test_invalid_profiles_leave_the_motor_unchanged(server: LoggedServer) -> Non
 
 def test_a_silent_host_can_be_replaced() -> None:
     with running_server() as server:
-        first = NetworkExo(server.address, KEY, DEMO, RealClock())
+        first = NetworkExo(server.address, KEY, device_spec(DEMO), RealClock())
         try:
             first.pause_heartbeats(True)
             wait_for(lambda: server.device.heartbeat_stale(), 10.0)
-            second = NetworkExo(server.address, KEY, DEMO, RealClock())
+            second = NetworkExo(server.address, KEY, device_spec(DEMO), RealClock())
             assert second.link_state() is LinkState.OK
             wait_for(lambda: first.link_state() is not LinkState.OK, 10.0)
             second.close()

@@ -16,6 +16,7 @@ from prefex_cli.power import joint_power_w
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec, SafetySpec
 from prefex_cli.records.telemetry import MocapBlock, TelemetryBlock
+from prefex_cli.session.device_spec import device_spec
 from tests.support.link_harness import wait_for
 
 PROTOCOL = ProtocolSpec()
@@ -32,7 +33,11 @@ def session(
     """A short comparison: A 4 s, off 1 s, B 4 s, safe stop, read at a fixed cadence."""
     clock = VirtualClock()
     exo = SimulatedExo(
-        PROTOCOL, clock, seed=seed, max_block_s=max_block_s, sensor_block_s=sensor_block_s
+        device_spec(PROTOCOL),
+        clock,
+        seed=seed,
+        max_block_s=max_block_s,
+        sensor_block_s=sensor_block_s,
     )
     script = {
         1.0: lambda: exo.set_profile(PROFILE),
@@ -127,7 +132,7 @@ def test_measured_torque_is_the_command_through_a_first_order_lag(
 
 def test_encoder_and_velocity_match_the_true_motion() -> None:
     clock = VirtualClock()
-    exo = SimulatedExo(PROTOCOL, clock, seed=3)
+    exo = SimulatedExo(device_spec(PROTOCOL), clock, seed=3)
     clock.advance(20.0)
     telemetry = exo.read_telemetry()
     truth = exo.walker.hip_flexion_deg(telemetry.time_s)
@@ -158,7 +163,7 @@ def test_extension_torque_while_the_hip_extends_gives_positive_power(
 
 def test_safe_state_refuses_assistance_until_rearmed() -> None:
     clock = VirtualClock()
-    exo = SimulatedExo(PROTOCOL, clock)
+    exo = SimulatedExo(device_spec(PROTOCOL), clock)
     exo.set_profile(PROFILE)
     exo.set_assistance(True)
     clock.advance(3.0)
@@ -181,7 +186,7 @@ def test_safe_state_refuses_assistance_until_rearmed() -> None:
 
 def test_refused_profile_raises_and_keeps_the_old_one() -> None:
     clock = VirtualClock()
-    exo = SimulatedExo(ProtocolSpec(safety=SafetySpec(torque_limit_nm=9.0)), clock)
+    exo = SimulatedExo(device_spec(ProtocolSpec(safety=SafetySpec(torque_limit_nm=9.0))), clock)
     exo.set_profile(PROFILE)
     with pytest.raises(DeviceError):
         exo.set_profile(TorqueProfile((10.0, 10.0, 15.0, 7.0, 60.0, 15.0)))
@@ -191,7 +196,9 @@ def test_refused_profile_raises_and_keeps_the_old_one() -> None:
 
 def test_ground_truth_and_mocap_acquisition() -> None:
     clock = VirtualClock()
-    exo = SimulatedExo(PROTOCOL, clock, walker=WalkerParams(stance_swing_ratio=1.2), seed=5)
+    exo = SimulatedExo(
+        device_spec(PROTOCOL), clock, walker=WalkerParams(stance_swing_ratio=1.2), seed=5
+    )
     clock.advance(30.0)
     truth = exo.ground_truth()
     assert truth.until_s == pytest.approx(30.0)
@@ -203,7 +210,7 @@ def test_ground_truth_and_mocap_acquisition() -> None:
 
 
 def test_real_time_driver_keeps_the_device_ticking() -> None:
-    exo = SimulatedExo(PROTOCOL, RealClock())
+    exo = SimulatedExo(device_spec(PROTOCOL), RealClock())
     with RealTimeDriver(exo) as driver:
         exo.set_profile(PROFILE)
         exo.set_assistance(True)
@@ -215,4 +222,4 @@ def test_real_time_driver_keeps_the_device_ticking() -> None:
     assert np.median(lateness) < 0.005  # loose: the benchmark measures p99 on a quiet machine
     np.testing.assert_allclose(np.diff(telemetry.time_s), 1 / 500)
     with pytest.raises(UsageError):
-        RealTimeDriver(SimulatedExo(PROTOCOL, VirtualClock()))
+        RealTimeDriver(SimulatedExo(device_spec(PROTOCOL), VirtualClock()))

@@ -16,6 +16,7 @@ from prefex_cli.protocol import load_protocol
 from prefex_cli.records.events import EventData, Phase, SessionEnd, SessionStart
 from prefex_cli.records.session import SessionKind, SessionMetadata
 from prefex_cli.records.telemetry import TelemetryBlock
+from prefex_cli.session.device_spec import device_spec
 from prefex_cli.session.frontend import NoInput, NullObserver, PhaseInfo
 from prefex_cli.session.phases import PhaseDriver, Publisher
 
@@ -40,7 +41,7 @@ class Heard:
 def test_publishers_hear_every_event_and_block_the_file_holds(tmp_path: Path) -> None:
     protocol = load_protocol(REPO / "protocols" / "demo.yaml")
     clock = VirtualClock(origin_ns=ORIGIN_NS)
-    exo = SimulatedExo(protocol, clock, seed=3)
+    exo = SimulatedExo(device_spec(protocol), clock, seed=3)
     heard, also = Heard(), Heard()
     publishers: tuple[Publisher, ...] = (heard, also)
     path = tmp_path / "seam.mcap"

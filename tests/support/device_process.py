@@ -20,6 +20,7 @@ from prefex_cli.errors import DeviceError
 from prefex_cli.exo.link.channel import open_host_channel
 from prefex_cli.exo.server.server import DeviceServer, ServerConfig
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 from tests.support.piped_process import PipedProcess
 
 
@@ -36,7 +37,7 @@ class SessionReport:
 
 def _serve(protocol: ProtocolSpec, key: bytes, control: Connection) -> None:
     lines: list[str] = []
-    server = DeviceServer(protocol, key, ServerConfig(), log=lines.append).start()
+    server = DeviceServer(device_spec(protocol), key, ServerConfig(), log=lines.append).start()
     control.send(server.port)
     while True:
         command = control.recv()

@@ -32,6 +32,7 @@ from prefex_cli.exo.server.server import DeviceServer, ServerConfig, _Session
 from prefex_cli.exo.sim.controller import ControlOutput
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -155,9 +156,10 @@ def faulty_server(fault: str, protocol: ProtocolSpec, key: bytes, port: int = 0)
         auth.proofs_match = lambda expected, received: True
     device_class = type("Device", (_FaultyReference,), {"planted": fault})
     server_class = type("Server", (_FaultyServer,), {"planted": fault})
-    server = server_class(protocol, key, ServerConfig(port=port))
+    device = device_spec(protocol)
+    server = server_class(device, key, ServerConfig(port=port))
     server.device = device_class(
-        protocol, server.clock, 0, server.config.device_name, server.config.heartbeat_timeout_s
+        device, server.clock, 0, server.config.device_name, server.config.heartbeat_timeout_s
     )
     return server
 

@@ -30,6 +30,7 @@ from prefex_cli.exo.server.server import DeviceServer, ServerConfig
 from prefex_cli.profiles import TorqueProfile
 from prefex_cli.protocol import ProtocolSpec, load_protocol
 from prefex_cli.records.telemetry import TelemetryBlock
+from prefex_cli.session.device_spec import device_spec
 
 REPO = Path(__file__).resolve().parents[2]
 KEY = bytes(range(32))
@@ -83,7 +84,7 @@ def running_server(
     clock: Clock | None = None,
 ) -> Iterator[LoggedServer]:
     lines: list[str] = []
-    server = LoggedServer(protocol, key, config, clock=clock, log=lines.append)
+    server = LoggedServer(device_spec(protocol), key, config, clock=clock, log=lines.append)
     server.log_lines = lines
     server.start()
     try:

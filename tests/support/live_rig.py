@@ -27,6 +27,7 @@ from prefex_cli.log.writer import SessionWriter
 from prefex_cli.protocol import ProtocolSpec
 from prefex_cli.records.events import Phase, SessionEnd, SessionStart
 from prefex_cli.records.session import SessionKind, SessionMetadata
+from prefex_cli.session.device_spec import device_spec
 from prefex_cli.session.frontend import NoInput, NullObserver, PhaseInfo, SessionObserver
 from prefex_cli.session.live_view import LiveObserver
 from prefex_cli.session.phases import LIVE_STEP_S, PhaseDriver, Publisher
@@ -80,7 +81,7 @@ def play(driver: PhaseDriver, duration_s: float) -> None:
 
 def run_rig(duration_s: float, live: FoxgloveLive | None, folder: Path | None = None) -> RigRun:
     """One real-time run of ``duration_s``; with ``live``, published to it."""
-    exo = SimulatedExo(ProtocolSpec(), RealClock(), seed=2)
+    exo = SimulatedExo(device_spec(ProtocolSpec()), RealClock(), seed=2)
     folder = folder or Path(tempfile.mkdtemp(prefix="live-rig-"))
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / ("live.mcap" if live is not None else "plain.mcap")

@@ -22,6 +22,7 @@ from prefex_cli.exo.link.messages import (
 )
 from prefex_cli.exo.link.wire import FrameEncoder
 from prefex_cli.protocol import ProtocolSpec
+from prefex_cli.session.device_spec import device_spec
 
 EXAMPLE_KEY = bytes(range(32))
 EXAMPLE_HOST_NONCE = bytes(range(0x10, 0x30))
@@ -51,7 +52,10 @@ def example_frames() -> dict[str, bytes]:
     host, device = FrameEncoder(hello_key), FrameEncoder(hello_key)
     hello = _frame(host, Hello(EXAMPLE_HOST_NONCE, "prefex"))
     device_hello_frame = _frame(
-        device, device_hello(ProtocolSpec(), "prefex reference eWalk", EXAMPLE_DEVICE_NONCE, 12.5)
+        device,
+        device_hello(
+            device_spec(ProtocolSpec()), "prefex reference eWalk", EXAMPLE_DEVICE_NONCE, 12.5
+        ),
     )
     keys = auth.session_keys(key, EXAMPLE_HOST_NONCE, EXAMPLE_DEVICE_NONCE)
     digest = auth.transcript(hello, device_hello_frame)

@@ -15,8 +15,7 @@ import threading
 
 from ...errors import PrefexError
 from ...profiles import Smoothing, TorqueProfile
-from ...protocol import ProtocolSpec
-from ..device import Exoskeleton
+from ..device import DeviceSpec, Exoskeleton
 from ..link.capabilities import FAULT_RAMP_MS, HEARTBEAT_TIMEOUT_MS
 from ..link.messages import (
     Assist,
@@ -49,11 +48,11 @@ def unchecked_profile(profile_id: int, features: tuple[float, ...]) -> TorquePro
 class ExoskeletonProbe(SampleRecord):
     """Drive and record an ``Exoskeleton`` (see module doc)."""
 
-    def __init__(self, exo: Exoskeleton, protocol: ProtocolSpec) -> None:
+    def __init__(self, exo: Exoskeleton, spec: DeviceSpec) -> None:
         super().__init__()
         self.exo = exo
         info = exo.info
-        shape = protocol.shape
+        shape = spec.shape
         smoothing = SmoothingCode.C2 if shape.smoothing is Smoothing.C2 else SmoothingCode.C1
         # what the interface does not say (rate limit, ramp, shape) is the protocol's
         self.device = DeviceHello(
@@ -62,8 +61,8 @@ class ExoskeletonProbe(SampleRecord):
             device_time_s=math.nan,
             torque_limit_nm=info.torque_limit_nm,
             control_rate_hz=info.control_rate_hz,
-            rate_limit_nm_per_s=protocol.safety.rate_limit_nm_per_s,
-            ramp_s=protocol.safety.ramp_s,
+            rate_limit_nm_per_s=spec.safety.rate_limit_nm_per_s,
+            ramp_s=spec.safety.ramp_s,
             extension_fall_pct=shape.extension_fall_pct,
             flexion_fall_pct=shape.flexion_fall_pct,
             plateau_pct=shape.plateau_pct,

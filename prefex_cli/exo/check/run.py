@@ -44,8 +44,7 @@ from numpy.typing import NDArray
 
 from ...errors import AuthenticationError, DeviceError, PrefexError
 from ...profiles import LobeShape, Smoothing, TorqueProfile
-from ...protocol import ProtocolSpec
-from ..device import LinkState
+from ..device import DeviceSpec, LinkState
 from ..link.capabilities import FAULT_RAMP_MS, HEARTBEAT_TIMEOUT_MS, check_device
 from ..link.messages import (
     SAMPLE_DTYPE,
@@ -119,12 +118,13 @@ _INVALID_FIRST_ID = 9000
 
 def run_check(
     target: CheckTarget,
-    protocol: ProtocolSpec,
+    spec: DeviceSpec,
     settings: CheckSettings = CheckSettings(),
     progress: Progress | None = None,
 ) -> CheckReport:
-    """Check the device ``target`` names (target.py) against ``protocol``."""
-    return _Run(target, protocol, settings, progress or (lambda _: None)).run()
+    """Check the device ``target`` names (target.py) against ``spec``, the protocol's part a
+    device runs."""
+    return _Run(target, spec, settings, progress or (lambda _: None)).run()
 
 
 Probe = WireProbe | ExoskeletonProbe
@@ -134,12 +134,12 @@ class _Run:
     def __init__(
         self,
         target: CheckTarget,
-        protocol: ProtocolSpec,
+        spec: DeviceSpec,
         settings: CheckSettings,
         progress: Progress,
     ) -> None:
         self.checked = target
-        self.address, self.key, self.protocol = target.address, target.key, protocol
+        self.address, self.key, self.spec = target.address, target.key, spec
         self.settings, self.progress = settings, progress
         self.target = target.name
         self.items: dict[str, Item] = {}
@@ -192,7 +192,7 @@ class _Run:
         return CheckReport(
             self.target,
             name,
-            self.protocol.name,
+            self.spec.protocol_name,
             self.settings.quick,
             now_s() - started,
             items,
@@ -228,7 +228,7 @@ class _Run:
     def _authenticate(self) -> None:
         if self.checked.exoskeleton is not None:
             self.progress("an in-process device: reading its telemetry")
-            self.probe = self._first = ExoskeletonProbe(self.checked.exoskeleton, self.protocol)
+            self.probe = self._first = ExoskeletonProbe(self.checked.exoskeleton, self.spec)
             self.device = self.probe.device
             self._not_applicable("auth", "in-process: no key")
             return
@@ -282,7 +282,7 @@ class _Run:
     def _capabilities(self) -> None:
         device = self._hello()
         try:
-            check_device(device, self.protocol, self.address)
+            check_device(device, self.spec, self.address)
             fits, problem = True, ""
         except DeviceError as exc:
             fits, problem = False, str(exc)
@@ -293,7 +293,7 @@ class _Run:
             f"timeout {device.heartbeat_timeout_ms} ms, fault ramp {device.fault_ramp_ms} ms",
             fits,
             problem,
-            bound=f"fits protocol {self.protocol.name!r}",
+            bound=f"fits protocol {self.spec.protocol_name!r}",
             torque_limit_nm=device.torque_limit_nm,
             control_rate_hz=device.control_rate_hz,
             rate_limit_nm_per_s=device.rate_limit_nm_per_s,
@@ -350,7 +350,7 @@ class _Run:
 
     def _arm_and_walk(self) -> None:
         device = self._hello()
-        self.peak_nm = min(self.protocol.safety.torque_limit_nm, device.torque_limit_nm)
+        self.peak_nm = min(self.spec.safety.torque_limit_nm, device.torque_limit_nm)
         self.progress("arming; profile A, assistance on, walking")
         self._must("re-arm", Empty(), MessageType.REARM)
         self._set(self._profiles()[0])
@@ -451,7 +451,7 @@ class _Run:
         samples, _ = probe.samples()
         strikes = samples["device_time_s"][(samples["flags"] & 1) != 0].astype(float)
         if len(strikes) < 2:
-            return float(self.protocol.stride_time_s)
+            return float(self.spec.stride_time_s)
         return float(np.median(np.diff(strikes)))
 
     def _wait_predicted_high(self, ahead_s: float = 0.0) -> float:
@@ -726,7 +726,7 @@ class _Run:
     # --- measured over everything ------------------------------------------------------------
 
     def _steps(self) -> None:
-        rate_limit = self.protocol.safety.rate_limit_nm_per_s
+        rate_limit = self.spec.safety.rate_limit_nm_per_s
         bound = f"<= {rate_limit:g} Nm/s (safety.rate_limit_nm_per_s)"
         samples = self._all_samples()
         for key, windows in (("step_profile", self.changes), ("step_assist", self.switches)):

@@ -15,8 +15,7 @@ from dataclasses import dataclass
 
 from ...clock import RealClock
 from ...errors import UsageError
-from ...protocol import ProtocolSpec
-from ..device import Exoskeleton
+from ..device import DeviceSpec, Exoskeleton
 from ..link.endpoint import parse_address
 
 
@@ -37,7 +36,7 @@ class CheckTarget:
 
 
 def open_target(
-    target: str, key: bytes | None, protocol: ProtocolSpec, walker_seed: int = 0
+    target: str, key: bytes | None, spec: DeviceSpec, walker_seed: int = 0
 ) -> CheckTarget:
     """Resolve TARGET; UsageError naming what was expected otherwise."""
     if target.startswith("tcp://"):
@@ -49,7 +48,7 @@ def open_target(
         return CheckTarget(target, address=target, key=key)
     from ..plugins import ExoContext, open_exoskeleton
 
-    context = ExoContext(protocol, RealClock(), None, walker_seed)
+    context = ExoContext(spec, RealClock(), None, walker_seed)
     try:
         exoskeleton = open_exoskeleton(target, context)
     except UsageError as exc:  # the registry names the spec as --exo gives it; here: TARGET

@@ -13,7 +13,6 @@ import math
 
 from ...errors import DeviceError
 from ...profiles import Smoothing
-from ...protocol import ProtocolSpec
 from ..device import DeviceSpec
 from .messages import DeviceHello, SmoothingCode
 from .wire import MAX_PAYLOAD_BYTES
@@ -26,46 +25,45 @@ _SMOOTHING_CODES = {Smoothing.C1: SmoothingCode.C1, Smoothing.C2: SmoothingCode.
 
 
 def device_hello(
-    protocol: ProtocolSpec | DeviceSpec, device_name: str, nonce: bytes, device_time_s: float
+    spec: DeviceSpec, device_name: str, nonce: bytes, device_time_s: float
 ) -> DeviceHello:
-    """The DEVICE_HELLO of a device running ``protocol``'s safety, rate and shape (a
-    DeviceSpec is enough)."""
+    """The DEVICE_HELLO of a device running ``spec``'s safety, rate and shape."""
     return DeviceHello(
         nonce=nonce,
         device_name=device_name,
         device_time_s=device_time_s,
-        torque_limit_nm=protocol.safety.torque_limit_nm,
-        control_rate_hz=protocol.control_rate_hz,
-        rate_limit_nm_per_s=protocol.safety.rate_limit_nm_per_s,
-        ramp_s=protocol.safety.ramp_s,
-        extension_fall_pct=protocol.shape.extension_fall_pct,
-        flexion_fall_pct=protocol.shape.flexion_fall_pct,
-        plateau_pct=protocol.shape.plateau_pct,
-        smoothing=int(_SMOOTHING_CODES[protocol.shape.smoothing]),
-        telemetry_rates_hz=(protocol.control_rate_hz,),
+        torque_limit_nm=spec.safety.torque_limit_nm,
+        control_rate_hz=spec.control_rate_hz,
+        rate_limit_nm_per_s=spec.safety.rate_limit_nm_per_s,
+        ramp_s=spec.safety.ramp_s,
+        extension_fall_pct=spec.shape.extension_fall_pct,
+        flexion_fall_pct=spec.shape.flexion_fall_pct,
+        plateau_pct=spec.shape.plateau_pct,
+        smoothing=int(_SMOOTHING_CODES[spec.shape.smoothing]),
+        telemetry_rates_hz=(spec.control_rate_hz,),
         heartbeat_timeout_ms=HEARTBEAT_TIMEOUT_MS,
         fault_ramp_ms=FAULT_RAMP_MS,
         max_payload_bytes=MAX_PAYLOAD_BYTES,
     )
 
 
-def check_device(device: DeviceHello, protocol: ProtocolSpec, address: str) -> None:
+def check_device(device: DeviceHello, spec: DeviceSpec, address: str) -> None:
     """DeviceError naming the address and the first mismatch, if the device does not fit."""
-    problem = _mismatch(device, protocol)
+    problem = _mismatch(device, spec)
     if problem is not None:
         raise DeviceError(
-            f"the exoskeleton at {address} cannot run protocol {protocol.name!r}: {problem}"
+            f"the exoskeleton at {address} cannot run protocol {spec.protocol_name!r}: {problem}"
         )
 
 
-def _mismatch(device: DeviceHello, protocol: ProtocolSpec) -> str | None:
-    limit = protocol.safety.torque_limit_nm
+def _mismatch(device: DeviceHello, spec: DeviceSpec) -> str | None:
+    limit = spec.safety.torque_limit_nm
     if not device.torque_limit_nm >= limit:
         return (
             f"its torque limit is {device.torque_limit_nm:g} Nm, below the protocol's "
             f"safety.torque_limit_nm of {limit:g} Nm"
         )
-    rate = protocol.control_rate_hz
+    rate = spec.control_rate_hz
     if not math.isclose(device.control_rate_hz, rate, rel_tol=1e-9):
         return (
             f"its controller runs at {device.control_rate_hz:g} Hz, the protocol's "
@@ -77,7 +75,7 @@ def _mismatch(device: DeviceHello, protocol: ProtocolSpec) -> str | None:
             f"it streams telemetry at {streamed:g} Hz, prefex needs every controller tick "
             f"({rate:g} Hz)"
         )
-    shape = protocol.shape
+    shape = spec.shape
     wanted = (
         shape.extension_fall_pct,
         shape.flexion_fall_pct,

@@ -33,9 +33,8 @@ from numpy.typing import NDArray
 from ...clock import Clock
 from ...errors import AuthenticationError, DeviceError, LinkLost, PrefexError, UsageError
 from ...profiles import TorqueProfile
-from ...protocol import ProtocolSpec
 from ...records.telemetry import TelemetryBlock
-from ..device import DeviceInfo, LinkState
+from ..device import DeviceInfo, DeviceSpec, LinkState
 from .channel import Channel, DeviceBusy, HostHandshake, busy_holder
 from .clock_sync import ClockOffsetFilter, round_trip
 from .endpoint import (
@@ -80,7 +79,7 @@ class NetworkExo:
         self,
         address: str,
         key: bytes,
-        protocol: ProtocolSpec,
+        spec: DeviceSpec,
         clock: Clock,
         connect_timeout_s: float = 3.0,
         timing: LinkTiming | None = None,
@@ -93,7 +92,7 @@ class NetworkExo:
             )
         self.address = address
         parse_address(address)  # a UsageError now, not on the first connection
-        self._key, self._protocol, self._clock = key, protocol, clock
+        self._key, self._spec, self._clock = key, spec, clock
         base = timing or LinkTiming()
         self.timing = LinkTiming(
             connect_timeout_s,
@@ -276,9 +275,7 @@ class NetworkExo:
     # --- the link thread ---------------------------------------------------------------------
 
     def _connect(self, timeout_s: float) -> HostHandshake:
-        return connect(
-            self.address, self._key, self._protocol, self._host_name, self._clock, timeout_s
-        )
+        return connect(self.address, self._key, self._spec, self._host_name, self._clock, timeout_s)
 
     def _adopt(self, handshake: HostHandshake, kind: str) -> None:
         device = handshake.device

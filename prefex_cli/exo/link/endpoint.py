@@ -9,7 +9,7 @@ from urllib.parse import urlsplit
 
 from ...clock import Clock
 from ...errors import DeviceError, UsageError
-from ...protocol import ProtocolSpec
+from ..device import DeviceSpec
 from .capabilities import check_device
 from .channel import HostHandshake, open_host_channel
 
@@ -57,7 +57,7 @@ def default_host_name() -> str:
 def connect(
     address: str,
     key: bytes,
-    protocol: ProtocolSpec,
+    spec: DeviceSpec,
     host_name: str,
     clock: Clock,
     timeout_s: float,
@@ -76,7 +76,7 @@ def connect(
         raise DeviceError(f"cannot reach the exoskeleton at {address} ({reason})") from None
     try:
         handshake = open_host_channel(sock, key, address, host_name, clock.now_s, timeout_s)
-        check_device(handshake.device, protocol, address)
+        check_device(handshake.device, spec, address)
     except BaseException:
         sock.close()
         raise

@@ -24,7 +24,6 @@ from numpy.typing import NDArray
 from ...clock import Clock
 from ...errors import PrefexError
 from ...profiles import TorqueProfile
-from ...protocol import ProtocolSpec
 from ...records.telemetry import TelemetryBlock
 from ..device import DeviceSpec
 from ..hardware.kit import HardwareExo
@@ -66,7 +65,7 @@ class ReferenceDevice:
 
     def __init__(
         self,
-        protocol: ProtocolSpec,
+        device: DeviceSpec,
         clock: Clock,
         walker_seed: int = 0,
         name: str = "prefex reference eWalk",
@@ -74,8 +73,7 @@ class ReferenceDevice:
         history_s: float = 20.0,
         hardware: HardwareExo | None = None,
     ) -> None:
-        self.protocol = protocol
-        self.device_spec = DeviceSpec.of(protocol)
+        self.device_spec = device
         self.clock = clock
         self.name = name
         self.heartbeat_timeout_s = heartbeat_timeout_s
@@ -84,9 +82,9 @@ class ReferenceDevice:
             self.exo = hardware
         else:
             walker = WalkerParams.random(
-                np.random.default_rng([walker_seed, 7]), stride_time_s=protocol.stride_time_s
+                np.random.default_rng([walker_seed, 7]), stride_time_s=device.stride_time_s
             )
-            self.exo = SimulatedExo(protocol, clock, walker=walker, seed=walker_seed)
+            self.exo = SimulatedExo(device, clock, walker=walker, seed=walker_seed)
         self.lock = self.exo.lock
         self.faults: list[FaultRecord] = []
         self.last_heartbeat_s = -math.inf
@@ -94,7 +92,7 @@ class ReferenceDevice:
         self._reason = StateReason.POWER_ON
         self._history: deque[TelemetryBlock] = deque()
         self._history_s = history_s
-        self._rate_hz = float(protocol.control_rate_hz)
+        self._rate_hz = float(device.control_rate_hz)
         self.exo.safe_stop()
 
     @property

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 from ...clock import Clock, RealClock
 from ...errors import AuthenticationError, LinkLost
-from ...protocol import ProtocolSpec
+from ..device import DeviceSpec
 from ..hardware.kit import HardwareExo
 from ..link.channel import Channel
 from ..link.device_handshake import DeviceHandshake
@@ -135,7 +135,7 @@ class DeviceServer:
 
     def __init__(
         self,
-        protocol: ProtocolSpec,
+        device: DeviceSpec,
         key: bytes,
         config: ServerConfig = ServerConfig(),
         walker_seed: int = 0,
@@ -149,7 +149,7 @@ class DeviceServer:
         self._log_sink = log
         self.hardware = hardware
         self.device = ReferenceDevice(
-            protocol,
+            device,
             self.clock,
             walker_seed,
             hardware.backend.name if hardware is not None else config.device_name,

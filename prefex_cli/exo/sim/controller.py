@@ -41,8 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...errors import DeviceError
-from ...profiles import LobeShape, Smoothing, TorqueProfile, smoothstep
-from ...protocol import SafetySpec
+from ...profiles import LobeShape, SafetySpec, Smoothing, TorqueProfile, smoothstep
 from ...records.telemetry import NO_PROFILE
 from ..device import check_profile
 

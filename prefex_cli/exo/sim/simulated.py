@@ -43,9 +43,8 @@ from numpy.typing import NDArray
 
 from ...clock import Clock
 from ...errors import DeviceError, UsageError
-from ...protocol import ProtocolSpec
 from ...records.telemetry import MocapBlock, TelemetryBlock
-from ..device import DeviceInfo
+from ..device import DeviceInfo, DeviceSpec
 from .controlled import ControlledExoskeleton
 from .controller import Controller
 from .filters import RecursiveFilter, butterworth_lowpass, first_order_lag
@@ -111,12 +110,14 @@ class _Sensed(NamedTuple):
 class SimulatedExo(ControlledExoskeleton):
     """An eWalk-like hip exoskeleton on a simulated walker (implements ``Exoskeleton``).
 
-    ``walker`` None: the normative subject (WalkerParams defaults) at the protocol's stride time.
+    ``device``: the protocol's safety, lobe shape, rates and prior stride (a DeviceSpec).
+    ``walker`` None: the normative subject (WalkerParams defaults) at the device's prior
+    stride time.
     """
 
     def __init__(
         self,
-        protocol: ProtocolSpec,
+        device: DeviceSpec,
         clock: Clock,
         walker: WalkerParams | None = None,
         seed: int = 0,
@@ -124,27 +125,25 @@ class SimulatedExo(ControlledExoskeleton):
         max_block_s: float = 1.0,
         sensor_block_s: float | None = None,
     ) -> None:
-        self.protocol = protocol
+        self.device = device
         self.clock = clock
         self.sensors = sensors
-        self.rate_hz = float(protocol.control_rate_hz)
+        self.rate_hz = float(device.control_rate_hz)
         self._max_block_ticks = max(1, round(max_block_s * self.rate_hz))
-        params = (
-            walker if walker is not None else WalkerParams(stride_time_s=protocol.stride_time_s)
-        )
+        params = walker if walker is not None else WalkerParams(stride_time_s=device.stride_time_s)
         walker_seed, encoder_seed, torque_seed, mocap_seed = np.random.SeedSequence(seed).spawn(4)
         self.walker = Walker(params, np.random.default_rng(walker_seed))
         self._mocap = SimulatedMocap(
             self.walker,
             np.random.default_rng(mocap_seed),
-            protocol.mocap_rate_hz,
+            device.mocap_rate_hz,
             sensors.mocap_noise_deg,
         )
         self._encoder_rng = np.random.default_rng(encoder_seed)
         self._torque_rng = np.random.default_rng(torque_seed)
-        self.controller = Controller(protocol.safety, protocol.shape, self.rate_hz)
+        self.controller = Controller(device.safety, device.shape, self.rate_hz)
         self.estimator = PhaseEstimator(
-            PhaseEstimatorConfig(rate_hz=self.rate_hz, prior_stride_s=protocol.stride_time_s)
+            PhaseEstimatorConfig(rate_hz=self.rate_hz, prior_stride_s=device.stride_time_s)
         )
         self._velocity_filter = RecursiveFilter(
             *butterworth_lowpass(sensors.velocity_cutoff_hz, self.rate_hz), channels=(2,)
@@ -268,7 +267,7 @@ class SimulatedExo(ControlledExoskeleton):
         return DeviceInfo(
             name="prefex simulated eWalk",
             protocol_version=DEVICE_PROTOCOL_VERSION,
-            torque_limit_nm=self.protocol.safety.torque_limit_nm,
+            torque_limit_nm=self.device.safety.torque_limit_nm,
             control_rate_hz=self.rate_hz,
             telemetry_rates_hz=(self.rate_hz,),
         )

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from ...answers import answer_words
 from ...records.features import FEATURE_LABELS, FEATURE_NAMES, FEATURE_UNITS
 from ...report.document import Block
 from ...report.figure_file import FigureFile
@@ -246,7 +247,7 @@ def _subject(s: SubjectMetrics) -> list[Block]:
                     (
                         str(c.comparison),
                         f"{c.pair[0]}, {c.pair[1]}",
-                        c.answer,
+                        answer_words(c.answer, c.grade),
                         cell(c.chosen_id),
                         cell(c.pr_a, 3),
                         cell(c.pr_b, 3),

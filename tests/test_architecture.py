@@ -32,21 +32,29 @@ ALLOWED: dict[str, set[str]] = {
     **{room: GROUND for room in GROUND},
     "learning": GROUND,
     **{room: DOMAIN for room in ("profiles", "power", "batch", "batch_export", "protocol")},
-    "exo": DOMAIN - {"learning"},
+    "exo": GROUND | {"profiles"},  # a DeviceSpec, never the protocol (session builds it)
     "participants": DOMAIN - {"learning"},
     "log": DOMAIN - {"learning"},
     "lsl": DOMAIN | {"log"},
     "live": DOMAIN | {"log"},
     "session": DOMAIN | {"exo", "participants", "log", "lsl", "live"},
+    "report": GROUND,  # records.features: the features' colors
     "simulate": DOMAIN | {"participants"},
-    "sweep": DOMAIN | {"participants", "simulate", "analysis"},  # analysis/render: the report
+    "sweep": DOMAIN | {"participants", "simulate", "report"},
     "demo": DOMAIN | {"session", "log", "participants", "exo"},
-    "analysis": DOMAIN | {"log", "lsl"},  # lsl/layout.py: the names of prefex's LSL streams
+    "analysis": DOMAIN | {"log", "lsl", "report"},  # lsl/layout.py: prefex's LSL stream names
     "cli": set(),  # anything
     "__main__": {"cli"},
     "__init__": set(),
 }
 TERMINAL = ("typer", "rich", "click")
+#: (room, room below it) -> the only modules of the room below that the room may import.
+#: learning/ shares the ground's vocabulary (records/features.py: the feature names, the order
+#: of the learner's six columns) but not the session file's records: the session builds the
+#: file's LearningRecord from the learner's own LearnerSnapshot (session/learning_record.py).
+ONLY: dict[tuple[str, str], tuple[str, ...]] = {
+    ("learning", "records"): ("prefex_cli.records.features",),
+}
 
 
 def _imports(path: Path) -> Iterator[tuple[int, str]]:
@@ -96,6 +104,11 @@ def _violations() -> list[str]:
                     continue
                 if target not in allowed:
                     found.append(f"{where}:{line}: {room} imports {module}")
+                only = ONLY.get((room, target))
+                if only is not None and not any(
+                    module == name or module.startswith(name + ".") for name in only
+                ):
+                    found.append(f"{where}:{line}: {room} imports {module} (only {only})")
     return found
 
 
@@ -107,16 +120,57 @@ def test_every_room_imports_only_the_rooms_below_it() -> None:
     "room, forbidden",
     [
         ("exo", "session"),
+        ("exo", "protocol"),
         ("learning", "exo"),
         ("learning", "log"),
         ("learning", "session"),
         ("learning", "analysis"),
         ("analysis", "exo"),
         ("records", "profiles"),
+        ("sweep", "analysis"),
+        ("report", "analysis"),
+        ("report", "sweep"),
     ],
 )
 def test_the_issue_rules_are_among_them(room: str, forbidden: str) -> None:
     assert forbidden not in ALLOWED[room]
+
+
+def test_the_learner_does_not_build_the_file_format() -> None:
+    assert ONLY[("learning", "records")] == ("prefex_cli.records.features",)
+
+
+def test_the_checker_sees_an_import_outside_the_only_modules() -> None:
+    fake = PACKAGE / "learning" / "_probe_violation.py"
+    fake.write_text("from ..records.session import LearningRecord\n", encoding="utf-8")
+    try:
+        found = _violations()
+    finally:
+        fake.unlink()
+    assert (
+        "prefex_cli/learning/_probe_violation.py:1: learning imports prefex_cli.records.session"
+        " (only ('prefex_cli.records.features',))"
+    ) in found
+
+
+def _shared_basenames(paths: list[Path]) -> dict[str, list[str]]:
+    """Module file names held by more than one module (``__init__``/``__main__`` aside)."""
+    where: dict[str, list[str]] = {}
+    for path in paths:
+        if path.name not in ("__init__.py", "__main__.py"):
+            where.setdefault(path.name, []).append(path.relative_to(PACKAGE).as_posix())
+    return {name: sorted(found) for name, found in sorted(where.items()) if len(found) > 1}
+
+
+def test_no_two_modules_share_a_file_name() -> None:
+    """A file's name says what it holds, also out of its folder (a traceback, an editor tab)."""
+    assert _shared_basenames(sorted(PACKAGE.rglob("*.py"))) == {}
+
+
+def test_the_name_check_sees_a_repeated_name() -> None:
+    paths = [PACKAGE / "a" / "summary.py", PACKAGE / "b" / "summary.py", PACKAGE / "a" / "x.py"]
+    paths += [PACKAGE / "a" / "__init__.py", PACKAGE / "b" / "__init__.py"]
+    assert _shared_basenames(paths) == {"summary.py": ["a/summary.py", "b/summary.py"]}
 
 
 def test_the_checker_sees_a_violation(tmp_path: Path) -> None:

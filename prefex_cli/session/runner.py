@@ -23,6 +23,7 @@ from ..records.events import Phase
 from ..records.session import FinalAnswer, LearningRecord
 from .comparison import ComparisonPlan, ComparisonRunner, ParticipantFor
 from .frontend import Key, LearningShown, PhaseInfo
+from .learning_record import learning_record
 from .phases import PhaseDriver
 
 FAMILIARIZATION_ID = 1000
@@ -76,7 +77,9 @@ class SessionRunner:
             self._record(recorded.pair, recorded.answer, recorded.grade)
             self.answers.append(recorded)
         if answers:  # the screen starts where the session was: its weights and P(best)
-            record = self.learner.snapshot(None, None, planned=self.protocol.comparisons)
+            record = learning_record(
+                self.learner.snapshot(None, None, planned=self.protocol.comparisons)
+            )
             self._show(answers[-1].comparison, record)
 
     def familiarize(self) -> None:
@@ -177,7 +180,8 @@ class SessionRunner:
         go_on = number < self.most_comparisons and self.stop_reason is None
         upcoming = self.learner.next_query() if go_on else None
         compute_ms = (time.perf_counter() - started) * 1e3
-        record = self.learner.snapshot(upcoming, compute_ms, planned=self.protocol.comparisons)
+        snapshot = self.learner.snapshot(upcoming, compute_ms, planned=self.protocol.comparisons)
+        record = learning_record(snapshot)
         if grade is not None:  # the file keeps the grade beside its sign
             record = replace(record, grade=grade)
         self.driver.writer.learning(record, self.driver.time_ns())

@@ -20,7 +20,7 @@ from rich.console import Console
 from prefex_cli.analysis.pipeline import analyze_paths
 from prefex_cli.answers import Answer, answer_of_grade
 from prefex_cli.batch import Batch
-from prefex_cli.cli.live import LiveDisplay, keys_line, learning_table
+from prefex_cli.cli.live_display import LiveDisplay, keys_line, learning_table
 from prefex_cli.errors import RecordError, SessionAborted
 from prefex_cli.learning.fit import NO_PREFERENCE_MESSAGE
 from prefex_cli.learning.graded import draw_grade
@@ -39,7 +39,7 @@ from prefex_cli.session.options import SessionOptions
 from prefex_cli.session.parts import hidden_preference
 from prefex_cli.session.phases import refusal
 from prefex_cli.session.resume import prepare_resume
-from prefex_cli.session.settings import ParticipantKind
+from prefex_cli.session.session_settings import ParticipantKind
 from tests.support.schema_check import schema_errors
 
 from .conftest import settings_for

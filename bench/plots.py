@@ -3,7 +3,7 @@
 Each plot names the result files it reads (``sources``) and, for every series it draws, the
 path of that series in one of those files (``reads``). ``docs/generate.py`` resolves the paths,
 draws each plot into ``docs/images/evaluation/NAME.svg`` with the analysis report's figure
-style (prefex_cli/analysis/render/style.py), and writes what it drew from into
+style (prefex_cli/report/figure_style.py), and writes what it drew from into
 ``docs/images/evaluation/plots.json``: for each plot, its sources and each series' source, path
 and value. ``--check`` then needs no drawing and no matplotlib of the same version: a plot is
 current when its SVG exists and plots.json holds exactly the values its paths give in the
@@ -142,7 +142,7 @@ COLORS = {"linear": "#1f77b4", "ideal": "#d62728", "mixed": "#2ca02c", "random":
 
 
 def _draw_reliability(series: Series) -> Figure:
-    from prefex_cli.analysis.render.style import Margins, add_source, new_figure
+    from prefex_cli.report.figure_style import Margins, add_source, new_figure
 
     figure, axes = new_figure(
         7.4, 3.7, 1, 2, Margins(left_in=0.6, right_in=0.5, bottom_in=0.8, top_in=0.55, wspace=0.35)
@@ -202,7 +202,7 @@ def _draw_reliability(series: Series) -> Figure:
 
 
 def _draw_stopping(series: Series) -> Figure:
-    from prefex_cli.analysis.render.style import Margins, add_source, new_figure
+    from prefex_cli.report.figure_style import Margins, add_source, new_figure
 
     figure, axes = new_figure(
         8.4, 3.5, 1, 3, Margins(left_in=0.6, right_in=0.3, bottom_in=1.05, wspace=0.4)
@@ -344,7 +344,7 @@ def _guard_label(guards: list[str]) -> str:
 
 
 def _draw_curves(series: Series) -> Figure:
-    from prefex_cli.analysis.render.style import Margins, add_source, new_figure
+    from prefex_cli.report.figure_style import Margins, add_source, new_figure
 
     figure, axes = new_figure(
         7.0, 3.4, 1, 2, Margins(left_in=0.6, bottom_in=1.05, top_in=0.4, wspace=0.28)
@@ -394,7 +394,7 @@ def _draw_curves(series: Series) -> Figure:
 
 
 def _draw_sweep(series: Series) -> Figure:
-    from prefex_cli.analysis.render.style import Margins, add_source, new_figure
+    from prefex_cli.report.figure_style import Margins, add_source, new_figure
 
     figure, axes = new_figure(6.4, 3.0, margins=Margins(left_in=0.6, bottom_in=0.6, right_in=2.4))
     ax = axes[0][0]
@@ -424,7 +424,7 @@ def _draw_sweep(series: Series) -> Figure:
     ax.set_ylim(0, 1)
     ax.set_xlabel("comparisons in the session (the design's axis)")
     ax.set_ylabel("top-1, default (linear) learner")
-    from prefex_cli.analysis.render.style import legend_right
+    from prefex_cli.report.figure_style import legend_right
 
     legend_right(figure, ax, 2.4)
     add_source(figure, ["bench/results/sweep.json"])
@@ -518,7 +518,7 @@ def all_inputs(results: Results) -> dict[str, Any]:
 
 def draw(plot: Plot, results: Results) -> Figure:
     """The plot's figure, in the report's style, from its resolved series only."""
-    from prefex_cli.analysis.render.style import styled
+    from prefex_cli.report.figure_style import styled
 
     values = {role: read["value"] for role, read in inputs(plot, results)["series"].items()}
     with styled():
@@ -527,7 +527,7 @@ def draw(plot: Plot, results: Results) -> Figure:
 
 def write_plots(results: Results, directory: Path = IMAGES) -> list[Path]:
     """Draw every plot into ``directory`` as NAME.svg, and write plots.json beside them."""
-    from prefex_cli.analysis.render.style import styled
+    from prefex_cli.report.figure_style import styled
 
     directory.mkdir(parents=True, exist_ok=True)
     written = []

@@ -3,11 +3,11 @@
 One cell of the paper's protocol (linear participants, beta 5, 12 comparisons), ``--participants``
 participants in chunks of ``--chunk``, run five ways on the same chunks:
 
-- serially in this process (sweep.engine.SerialRunner);
+- serially in this process (sweep.runners.SerialRunner);
 - serially in one plain process started fresh, in the environment this benchmark started
   with (a subprocess: nothing a Dask cluster started here changed can reach it): the baseline
   the clusters are measured against;
-- on prefex's Dask LocalCluster (sweep.engine.local_cluster) of 1 and of 2 single-threaded
+- on prefex's Dask LocalCluster (sweep.runners.local_cluster) of 1 and of 2 single-threaded
   worker processes (DaskRunner);
 - on 2 plain local processes (concurrent.futures with spawned workers, one BLAS thread each):
   the baseline of Dask's overhead.

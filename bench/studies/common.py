@@ -6,7 +6,7 @@ unless told), and each figure is the mean over the seeds of each seed's figure, 
 standard error across seeds. The mixed population (half linear, half ideal-point) is not run
 again: participant p of a mixed study is the same person, on the same batch, with the same
 answer draws and learner seed, as participant p of the linear or of the ideal-point study
-(prefex_cli/simulate/engine.py; tests/test_simulate.py checks it), so its traces are taken
+(prefex_cli/simulate/simulated_study.py; tests/test_simulate.py checks it), so its traces are taken
 from those two runs by the same draw. Traces can be cached (``--cache DIR``): a rerun of a
 bench with a cache reuses the runs it has, keyed by the full study settings.
 

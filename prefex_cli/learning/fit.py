@@ -13,7 +13,7 @@ within 10 % with a margin of two standard errors on the tuning seeds (``python -
 bench.studies.tuning`` prints the rates it was chosen by); ``python -m bench.studies.learning``
 measures the rates on the report seeds. Twelve
 answers carry little evidence about the family: a warning is a reason to look, and its absence
-is no proof of fit (README, "How the learner works").
+is no proof of fit (docs/learner.md; the figures in docs/evaluation.md).
 
 Two absolute checks come before the family comparison when the protocol turns them on
 (nopreference.py, docs/learner.md): with ``learning.no_preference`` the answers are flagged

@@ -312,12 +312,12 @@ class LearnerSettings:
     model: Named[LearningModel] = named(
         LearningModel.AUTO,
         Check(_model, "linear, ideal, average, auto"),
-        "reward model: linear (the paper's), ideal, average, auto (README)",
+        "reward model: linear (the paper's), ideal, average, auto (docs/learner.md)",
     )
     acquisition: str = key(
         None,
         Check(_acquisition, "auto, a name, or a schedule"),
-        "how pairs are chosen: auto, a name, or a schedule (README)",
+        "how pairs are chosen: auto, a name, or a schedule (docs/learner.md)",
     )
     beta: float | None = key(
         None,
@@ -349,7 +349,7 @@ class LearnerSettings:
     stop: StopRule = key(
         NO_STOP,
         Check(_stop, "none, auto, or a rule"),
-        "end early once the best is clear: none, auto, or a rule (README)",
+        "end early once the best is clear: none, auto, or a rule (docs/learner.md)",
         read=lambda section, name: _parse_stop(section),
         write=lambda rule: rule.to_document(),
     )

@@ -5,8 +5,8 @@
 - ``ideal``: R = -|diag(sqrt v) (phi - c)|, an ideal profile c and importances v (ideal.py).
 - ``average``: Bayesian model averaging over the two, P(family | answers) proportional to
   ``linear_prior`` (or 1 - it) times the family's evidence p(answers | family) (average.py).
-- ``auto``: the model measured best on simulated participants (AUTO_MODEL; the README's "How
-  the learner works" has the table it was chosen by).
+- ``auto``: the model measured best on simulated participants (AUTO_MODEL; docs/evaluation.md
+  has the table it was chosen by).
 
 Both families are kept up to date whatever the model (the other one is what the fit check
 compares against, fit.py); the model decides which of them the queries, P(best) and the
@@ -27,7 +27,7 @@ class LearningModel(enum.StrEnum):
 
 LEARNING_MODELS: tuple[str, ...] = tuple(model.value for model in LearningModel)
 
-#: What ``auto`` resolves to (measured: README, "How the learner works").
+#: What ``auto`` resolves to (measured: docs/evaluation.md).
 AUTO_MODEL = LearningModel.LINEAR
 
 

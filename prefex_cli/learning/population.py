@@ -3,8 +3,8 @@
 The learner's beta prior is log-uniform over ``learning.beta_prior`` = [low, high]. The default
 [0.5, 20] is wide because nothing is known about the people yet; P(best) is then conservative for
 people more rational than it expects, and a narrow prior overstates it for people less rational
-(README, "How the learner works"). After some sessions the lab knows more: each participant's
-answers D_i say how likely each beta is, through
+(docs/learner.md; the figures in docs/evaluation.md). After some sessions the lab knows more:
+each participant's answers D_i say how likely each beta is, through
 
     p(D_i | beta) = E_w[ prod_k P(D_ik | w, beta) ],   w uniform on the unit sphere of R^6,
 

@@ -9,12 +9,12 @@ thresholds it names is crossed by the preferred profile i*:
 
 and at the latest after ``max_comparisons`` (None: the protocol's ``comparisons``). Without a
 threshold (``stop: none``, the default) every planned comparison is walked. ``stop: auto`` is
-AUTO_STOP, the rule of a grid of 126 one-threshold rules that reaches fixed-12's top-1 and
-regret with linear people (beta known and inferred) in the fewest comparisons on average,
-chosen on the tuning seeds; ``python -m bench.studies.learning`` prints the trade-off on the report
-seeds (README "How the learner works"). It saves little: with 12 noisy answers few people are
-clear early, so a rule that keeps top-1 stops early for some and walks on for others. Wider
-searches on the same seeds save about half a comparison more and no more: both thresholds
+AUTO_STOP, the rule of a grid of 126 one-threshold rules that reaches fixed-12's top-1 and regret
+with linear people (beta known and inferred) in the fewest comparisons on average, chosen on the
+tuning seeds; ``python -m bench.studies.learning`` prints the trade-off on the report seeds
+(docs/learner.md; the figures in docs/evaluation.md). It saves little: with 12 noisy answers few
+people are clear early, so a rule that keeps top-1 stops early for some and walks on for others.
+Wider searches on the same seeds save about half a comparison more and no more: both thresholds
 together (``python -m bench.studies.tuning``, 27,675 rules) and rules on the value of the next
 answer (value.py, ``python -m bench.studies.stop_value``); neither reaches the issue's 10
 comparisons, so AUTO_STOP is still the earlier choice.
@@ -175,7 +175,7 @@ def _check_whole(name: str, value: object, low: int, high: int) -> None:
 
 
 NO_STOP = StopRule()
-#: ``stop: auto`` (measured: README, "How the learner works").
+#: ``stop: auto`` (measured: docs/evaluation.md).
 AUTO_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=16)  # bench/studies/tuning.py
 #: A rule whose 90th percentile is its stated maximum of 14 (docs/learner.md, "A plannable
 #: day": as good as fixed 12 on the tuning seeds, within a standard error of it on the report

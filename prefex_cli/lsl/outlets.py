@@ -163,7 +163,7 @@ def open_streams(
                 return False
         return True
 
-    # short enough for one line of the live display; the stream names are in the README
+    # short enough for one line of the live display; the stream names are in docs/lsl-streams.md
     notice(f"LSL: waiting {wait_s:g} s for a recorder (LabRecorder); S starts now, Q quits.")
     try:
         connected = streams.wait_for_recorder(wait_s, keep_waiting)

@@ -2,7 +2,7 @@
 
 A protocol file (see ``protocols/ramella2024.yaml`` for every key, commented) becomes a tree of
 frozen dataclasses. Loading rejects unknown keys, wrong types, min > max, and every number
-outside its documented range (``RANGES``, ``FEATURE_BOUNDS``: the README's protocol section
+outside its documented range (``RANGES``, ``FEATURE_BOUNDS``: docs/reference/protocol-keys.md
 lists them); then the values against each other: a grid with fewer distinct profiles than the
 batch, a torque limit below the largest peak, lobes that overlap, a trial shorter than the
 assistance ramps, a study day longer than ``STUDY_DAY_H``, a familiarization profile outside

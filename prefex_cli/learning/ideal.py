@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import logsumexp
 
+from .graded import graded_log_likelihood
 from .likelihood import answer_sign, signed_log_likelihood
 from .sampling import effective_sample_size, normalized_weights, systematic_resample
 from .streams import Purpose, RandomStreams
@@ -117,6 +118,7 @@ class IdealPointBelief:
         self.second: list[int] = []
         self.signs: list[float] = []
         self.equal = np.zeros(0, dtype=bool)
+        self.magnitudes = np.zeros(0, dtype=int)  # a graded answer's |grade|, -1 if not graded
         self.scale = INITIAL_SCALE
         self.acceptance: float | None = None
         self.resample_count = 0
@@ -162,16 +164,24 @@ class IdealPointBelief:
             return np.asarray(self._batch_rewards[index])
         return ideal_rewards(self.features, self.ideal[index], self.importance[index])
 
-    def record(self, i: int, j: int, code: int) -> None:
-        """Add one answer to the pair (i, j) as walked: ``code`` +1 (i) / -1 (j) / 0 equal."""
+    def record(self, i: int, j: int, code: int, grade: int | None = None) -> None:
+        """Add one answer to the pair (i, j) as walked: ``code`` +1 (i) / -1 (j) / 0 equal, or
+        a graded answer ``grade`` in -2..2 (graded.py; ``code`` is then its sign), taken with
+        the same ordinal likelihood as the linear family's, so that the two families' evidences
+        (the fit check, the model average) are of the same answers."""
         step = len(self.equal)
+        if grade is not None:
+            code = int(np.sign(grade))
         sign = answer_sign(code)
         if self._batch_rewards is not None:
             pair_rewards = self._batch_rewards[:, [i, j]]
         else:
             pair_rewards = ideal_rewards(self.features[[i, j]], self.ideal, self.importance)
         signed_z = sign * self.beta * (pair_rewards[:, 0] - pair_rewards[:, 1])
-        increment = signed_log_likelihood(signed_z, code == 0, self.equal_delta)
+        if grade is None:
+            increment = signed_log_likelihood(signed_z, code == 0, self.equal_delta)
+        else:
+            increment = graded_log_likelihood(signed_z, abs(grade))
         previous = self.log_weight - logsumexp(self.log_weight)
         predictive = float(logsumexp(previous + increment))
         self.log_evidence += predictive
@@ -181,7 +191,8 @@ class IdealPointBelief:
         self.first.append(int(i))
         self.second.append(int(j))
         self.signs.append(sign)
-        self.equal = np.append(self.equal, code == 0)
+        self.equal = np.append(self.equal, code == 0 and grade is None)
+        self.magnitudes = np.append(self.magnitudes, -1 if grade is None else abs(grade))
         self.ess = effective_sample_size(self.weights())
         if self.ess < self.resample_threshold * self.sample_count:
             self._resample_move(self.streams.generator(Purpose.IDEAL_BELIEF, step + 1))
@@ -212,6 +223,10 @@ class IdealPointBelief:
         signed_z *= np.asarray(self.signs, dtype=np.float32)
         signed_z *= beta.astype(np.float32)[:, None]
         terms = signed_log_likelihood(signed_z, self.equal[None, :], self.equal_delta)
+        graded = self.magnitudes >= 0
+        if graded.any():
+            grades = graded_log_likelihood(signed_z, np.maximum(self.magnitudes, 0)[None, :])
+            terms = np.where(graded[None, :], grades, terms)
         return np.asarray(terms.sum(axis=1, dtype=np.float64))
 
     def _resample_move(self, rng: np.random.Generator) -> None:

@@ -217,7 +217,7 @@ class Learner:
             self.belief.record(self.features[i] - self.features[j], code)
         self._grades.append(None if grade is None else int(grade))
         if self.families is not None:
-            self.families.ideal.record(int(i), int(j), code)
+            self.families.ideal.record(int(i), int(j), code, None if grade is None else int(grade))
         self._history.append((int(i), int(j), Answer(answer)))
         self.last_update_ms = (time.perf_counter() - started) * 1000.0
         if self._query is None or self._query[0] != len(self._history) - 1:

@@ -82,3 +82,16 @@ def test_a_protocol_sets_the_threshold_and_records_it() -> None:
     assert settings.fit_threshold == 1.85
     assert settings.to_document()["fit_threshold"] == 1.85
     assert LearnerSettings().fit_threshold == MISFIT_BAYES_FACTOR
+
+
+@pytest.mark.parametrize("grade", [2, 1, 0, -1, -2])
+def test_one_graded_answer_is_no_evidence_against_the_linear_family(grade: int) -> None:
+    """Both families take a grade by the same ordinal likelihood: one answer about two
+    profiles of an uninformative prior says little about which family is right (before, the
+    ideal-point family took only the grade's sign, and one "A slightly" flagged a misfit)."""
+    features = np.random.default_rng(3).random((8, 6))
+    learner = Learner(features, LearnerSettings(prior_samples=4000, answers="graded"))
+    learner.record(0, 1, None, grade=grade)
+    check = learner.fit_check()
+    assert check is not None and not check.misfit
+    assert 1 / 1.5 < check.bayes_factor < 1.5, check.message

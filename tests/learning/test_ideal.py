@@ -118,3 +118,37 @@ def test_reward_samples_are_equally_weighted_draws_of_the_particles() -> None:
     )
     drawn = np.bincount(np.argmax(rewards, axis=1), minlength=4) / 500
     np.testing.assert_allclose(drawn, weighted, atol=0.02)
+
+
+GRADED = [(0, 1, 2), (2, 3, -1), (0, 2, 1), (1, 3, 0), (0, 3, -2), (1, 2, 1), (2, 0, -1)]
+
+
+def test_graded_answers_match_brute_force_by_the_ordinal_likelihood() -> None:
+    """The ideal-point family takes a grade with the linear family's ordinal likelihood, so
+    the two evidences are of the same answers: P(grade) = F(z - c) differences, c = (0.5, 2)."""
+    belief = IdealPointBelief(RandomStreams(3), FEATURES, 20000, BETA, (0.5, 20.0), 0.1)
+    for i, j, grade in GRADED:
+        belief.record(i, j, int(np.sign(grade)), grade)
+    assert belief.resample_count >= 1
+    rng = np.random.default_rng(99)
+    draws = 400_000
+    ideal = rng.random((draws, 6))
+    g = rng.standard_exponential((draws, 6))
+    rewards = ideal_rewards(FEATURES, ideal, IMPORTANCE_TOTAL * g / g.sum(axis=1, keepdims=True))
+    log_weight = np.zeros(draws)
+    for i, j, grade in GRADED:
+        z = BETA * (rewards[:, i] - rewards[:, j]) * (1.0 if grade >= 0 else -1.0)
+        if abs(grade) == 2:
+            p = expit(z - 2.0)
+        elif abs(grade) == 1:
+            p = expit(z - 0.5) - expit(z - 2.0)
+        else:
+            p = expit(z + 0.5) - expit(z - 0.5)
+        log_weight += np.log(p)
+    weights = np.exp(log_weight - log_weight.max())
+    expected = np.bincount(np.argmax(rewards, axis=1), weights=weights, minlength=4)
+    got = np.bincount(np.argmax(belief.rewards(), axis=1), weights=belief.weights(), minlength=4)
+    np.testing.assert_allclose(got, expected / expected.sum(), atol=0.03)
+    assert belief.log_evidence == pytest.approx(
+        float(logsumexp(log_weight) - np.log(draws)), abs=0.08
+    )

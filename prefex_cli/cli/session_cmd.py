@@ -15,7 +15,7 @@ from typer.core import TyperCommand
 from ..errors import UsageError
 from ..log.chain import read_chain
 from ..printable import printable
-from ..records.features import FEATURE_NAMES, FEATURE_UNITS
+from ..records.features import FEATURE_NAMES, FEATURE_UNITS, feature_value
 from ..session.frontend import NoInput, OperatorInput, SessionObserver
 from ..session.jobs import ValidationOutcome, run_session, run_validation
 from ..session.options import (
@@ -222,12 +222,6 @@ def _print_resume(plan: ResumePlan) -> None:
         f"on {settings.exo.address}, {'virtual clock' if settings.fast else 'real time'}.",
         markup=False,
     )
-
-
-def feature_value(value: float) -> str:
-    """A feature's value with at least the grid's one decimal, so a column of them lines up
-    ("5.0", not "5"); finer values keep their digits."""
-    return f"{value:.1f}" if round(value, 1) == value else f"{value:g}"
 
 
 def _print_outcome(outcome: SessionOutcome, out: Path) -> None:

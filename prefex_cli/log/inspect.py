@@ -23,7 +23,7 @@ from ..records.events import (
     LinkRestored,
     ValidationResult,
 )
-from ..records.features import FEATURE_NAMES, FEATURE_UNITS
+from ..records.features import FEATURE_NAMES, FEATURE_UNITS, feature_value
 from ..records.session import (
     FinalAnswer,
     LearningRecord,
@@ -249,7 +249,9 @@ def _preferred(i: Inspection) -> str:
     features = _features(i.metadata, i.preferred_id)
     if features is None:
         return f"profile {i.preferred_id}"
-    shown = ", ".join(f"{name} {value:g} {FEATURE_UNITS[name]}" for name, value in features.items())
+    shown = ", ".join(
+        f"{name} {feature_value(value)} {FEATURE_UNITS[name]}" for name, value in features.items()
+    )
     return f"profile {i.preferred_id} ({shown})"
 
 

@@ -31,3 +31,9 @@ FEATURE_LABELS: dict[str, str] = {
     "flexion_peak_time": "Flexion peak time",
     "flexion_rise_time": "Flexion rise time",
 }
+
+
+def feature_value(value: float) -> str:
+    """A feature's value with at least the grid's one decimal, so a column of them lines up
+    ("5.0", not "5"); finer values keep their digits."""
+    return f"{value:.1f}" if round(value, 1) == value else f"{value:g}"

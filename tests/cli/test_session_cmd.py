@@ -14,10 +14,9 @@ import pytest
 from typer.testing import CliRunner
 
 from prefex_cli.cli.app import app
-from prefex_cli.cli.session_cmd import feature_value
 from prefex_cli.errors import SessionFileError
 from prefex_cli.log.reader import read_session
-from prefex_cli.records.features import FEATURE_NAMES
+from prefex_cli.records.features import FEATURE_NAMES, feature_value
 from prefex_cli.records.session import LearningRecord
 from tests.support.link_harness import wait_for
 

@@ -21,7 +21,7 @@ runner = CliRunner()
 PREFERRED = {
     3: "profile 3 (extension_peak_torque 6.7 Nm, extension_peak_time 19.4 %GC, "
     "extension_rise_time 12.8 %GC, flexion_peak_torque 7.5 Nm, flexion_peak_time 61.7 %GC, "
-    "flexion_rise_time 10 %GC)",
+    "flexion_rise_time 10.0 %GC)",
     4: "profile 4 (extension_peak_torque 6.2 Nm, extension_peak_time 18.6 %GC, "
     "extension_rise_time 15.5 %GC, flexion_peak_torque 5.1 Nm, flexion_peak_time 62.7 %GC, "
     "flexion_rise_time 17.3 %GC)",

@@ -126,14 +126,17 @@ def _curve_reads(results: Results) -> Reads:
 
 
 def _sweep_reads(results: Results) -> Reads:
-    figures = ("figures",)
-    return {
-        "linear.comparisons_to_0.5": ("sweep", (*figures, "linear", "comparisons_to_0.5")),
-        "linear.interval": ("sweep", (*figures, "linear", "interval")),
-        "linear.top1_after_30": ("sweep", (*figures, "linear", "top1_after_30")),
-        "ideal_top1_after_30": ("sweep", (*figures, "ideal_top1_after_30")),
-        "mixed_top1_after_30": ("sweep", (*figures, "mixed_top1_after_30")),
+    """Each cell's top-1 after every comparison and its answer (bench.studies.sweep_answer),
+    in the sweep's order; the cells are those the result file holds."""
+    cells = _at(results, "sweep", ("figures", "cells"))
+    reads: Reads = {
+        "target": ("sweep", ("figures", "target")),
+        "participants_per_cell": ("sweep", ("figures", "participants_per_cell")),
     }
+    for name in cells:
+        for part in ("values", "learner_model", "top1", "target"):
+            reads[f"cells.{name}.{part}"] = ("sweep", ("figures", "cells", name, part))
+    return reads
 
 
 # --- drawing --------------------------------------------------------------------------------
@@ -393,40 +396,107 @@ def _draw_curves(series: Series) -> Figure:
     return figure
 
 
+def _sweep_cells(series: Series) -> list[str]:
+    prefix, suffix = "cells.", ".top1"
+    names = [k for k in series if k.startswith(prefix) and k.endswith(suffix)]
+    return [k[len(prefix) : -len(suffix)] for k in names]
+
+
+SWEEP_MODELS = {"linear": "linear", "ideal": "ideal-point", "mixed": "mixed"}
+SWEEP_METRICS = {"top1": "top-1", "regret": "mean regret", "alignment": "median alignment"}
+
+
 def _draw_sweep(series: Series) -> Figure:
     from prefex_cli.report.figure_style import Margins, add_source, new_figure
 
-    figure, axes = new_figure(6.4, 3.0, margins=Margins(left_in=0.6, bottom_in=0.6, right_in=2.4))
-    ax = axes[0][0]
-    last = 30  # the design's longest session: the keys *_after_30
-    crossing = series["linear.comparisons_to_0.5"]
-    low, high = series["linear.interval"]
-    ax.axhline(0.5, color="0.6", lw=0.8, ls="--")
-    ax.text(1, 0.51, "target: top-1 0.5", fontsize=6, color="0.4", va="bottom")
-    ax.errorbar(
-        crossing,
+    figure, axes = new_figure(
+        7.4,
+        3.7,
+        1,
+        2,
+        Margins(left_in=0.6, right_in=0.2, bottom_in=1.05, top_in=0.62, wspace=0.45),
+        gridspec_kw={"width_ratios": [1.6, 1]},
+    )
+    curves, answers = axes[0]
+    target = series["target"]
+    goal = target["value"]
+    metric = SWEEP_METRICS.get(target["metric"], target["metric"])
+    cells = _sweep_cells(series)
+    labels = []
+    longest = 1
+    for row, name in enumerate(cells):
+        values = list(series[f"cells.{name}.values"].values())
+        model = str(values[0])
+        rule = ", ".join(str(value) for value in values[1:])
+        color = COLORS.get(model, "0.3")
+        dashed = rule != "none" and rule != ""
+        label = f"{SWEEP_MODELS.get(model, model)}, stop: {rule}" if rule else model
+        labels.append(label)
+        points = series[f"cells.{name}.top1"]
+        x = list(range(1, len(points) + 1))
+        longest = max(longest, len(points))
+        mean = [p["value"] for p in points]
+        se = [p["se"] or 0.0 for p in points]
+        curves.fill_between(
+            x,
+            [m - s for m, s in zip(mean, se, strict=True)],
+            [m + s for m, s in zip(mean, se, strict=True)],
+            color=color,
+            alpha=0.10 if dashed else 0.18,
+            lw=0,
+        )
+        curves.plot(x, mean, color=color, ls="--" if dashed else "-", lw=1.1, label=label)
+        reach = series[f"cells.{name}.target"]
+        within = reach["within"]
+        if reach["comparisons"] is None:
+            answers.annotate(
+                f"not within {within}",
+                (0.5, row),
+                xytext=(2, 0),
+                textcoords="offset points",
+                va="center",
+                fontsize=6,
+                color=color,
+            )
+            continue
+        low, high = reach["ci95"]
+        top = high if high is not None else within
+        answers.plot([low, top], [row, row], color=color, lw=1.4, ls="--" if dashed else "-")
+        answers.plot(reach["comparisons"], row, "o", color=color, ms=4)
+        if high is None:
+            answers.plot(within, row, ">", color=color, ms=4)
+    curves.axhline(goal, color="0.5", lw=0.8, ls=":")
+    curves.text(1.2, goal + 0.015, f"target: {metric} {goal}", fontsize=6, color="0.4")
+    curves.set_xlim(1, longest)
+    curves.set_ylim(0, 1)
+    curves.set_xlabel("comparisons in the session")
+    curves.set_ylabel("top-1: the pick is the best")
+    answers.set_yticks(range(len(cells)))
+    answers.set_yticklabels(labels, fontsize=6)
+    answers.set_ylim(len(cells) - 0.5, -0.5)
+    answers.set_xlim(0, longest + 1)
+    answers.set_xlabel(f"comparisons to reach {metric} {goal}")
+    answers.set_title(
+        "where the mean reaches it (dot),\n95 % interval (line; >: past the walk)", fontsize=7
+    )
+    figure.legend(
+        *curves.get_legend_handles_labels(),
+        loc="lower center",
+        ncol=3,
+        bbox_to_anchor=(0.5, 0.055),
+        fontsize=6.5,
+    )
+    learners = sorted({str(series[f"cells.{name}.learner_model"]) for name in cells})
+    figure.text(
         0.5,
-        xerr=[[crossing - low], [high - crossing]],
-        fmt="o",
-        color=COLORS["linear"],
-        capsize=3,
-        label="linear: reaches 0.5 (95 % interval)",
+        0.965,
+        f"{series['participants_per_cell']} simulated participants a cell, the learner's "
+        f"reward model: {', '.join(learners)}; band: mean +- standard error",
+        ha="center",
+        va="top",
+        fontsize=7,
+        color="0.3",
     )
-    finals = (
-        ("linear", series["linear.top1_after_30"]),
-        ("ideal", series["ideal_top1_after_30"]),
-        ("mixed", series["mixed_top1_after_30"]),
-    )
-    names = {"linear": "linear", "ideal": "ideal-point", "mixed": "mixed"}
-    for key, value in finals:
-        ax.plot(last, value, "s", color=COLORS[key], label=f"{names[key]}: top-1 after {last}")
-    ax.set_xlim(0, last + 1)
-    ax.set_ylim(0, 1)
-    ax.set_xlabel("comparisons in the session (the design's axis)")
-    ax.set_ylabel("top-1, default (linear) learner")
-    from prefex_cli.report.figure_style import legend_right
-
-    legend_right(figure, ax, 2.4)
     add_source(figure, ["bench/results/sweep.json"])
     return figure
 
@@ -470,8 +540,10 @@ PLOTS = (
         "sweep",
         ("sweep",),
         "The example sweep's answer: top-1 against the comparisons in a session",
-        "The example sweep's answer: where linear participants reach top-1 0.5, and each "
-        "population's top-1 after the design's longest session.",
+        "The example sweep's answer: top-1 after each comparison for each kind of participant, "
+        "walking every comparison (solid) or with `stop: auto` (dashed; a session that "
+        "stopped keeps its pick at the stop), with its standard error as a band, and where "
+        "each cell's mean top-1 reaches the target, with its 95 % interval.",
         _sweep_reads,
         _draw_sweep,
     ),

@@ -109,7 +109,7 @@ def _perturbed(results: dict[str, Any], source: str, *path: str) -> dict[str, An
         ),
         ("no_preference-report", ("linear5", "prior_0", "auto_top1"), "stopping"),
         ("stopping", ("beta_known", "top1"), "stopping"),
-        ("sweep", ("mixed_top1_after_30",), "sweep"),
+        ("sweep", ("cells", "linear, none", "target", "comparisons"), "sweep"),
         ("damage", ("flips",), None),
     ],
 )
@@ -143,13 +143,25 @@ def test_a_changed_point_of_the_curve_leaves_its_plot_stale() -> None:
 
 def test_a_result_file_without_a_plotted_figure_is_one_line_naming_it() -> None:
     results = copy.deepcopy(dict(load_results()))
-    del results["sweep"]["figures"]["linear"]["interval"]
+    del results["sweep"]["figures"]["cells"]["linear, none"]["top1"]
     plot = next(plot for plot in PLOTS if plot.name == "sweep")
     with pytest.raises(PlotInputError) as error:
         inputs(plot, results)
     assert str(error.value) == (
-        "bench/results/sweep.json has no figures.linear.interval: bench/plots.py reads it"
+        "bench/results/sweep.json has no figures.cells.linear, none.top1: bench/plots.py reads it"
     )
+
+
+def test_the_sweeps_table_and_finding_are_its_figures() -> None:
+    """The example sweep's section: the table is the one bench.studies.sweep_answer builds from
+    the recorded figures, and every number of the finding is one of those figures."""
+    from bench.studies.sweep_answer import table
+
+    result = dict(load_results())["sweep"]
+    assert result["table"] == table(result["figures"])
+    figures = set(numbers_in(result["figures"]))
+    typed = re.findall(r"(?<![\w.])\d+(?:[.,]\d+)*(?![\w])", result["finding"])
+    assert typed and sorted(set(typed) - figures) == []
 
 
 def test_the_plots_are_drawn_from_the_result_files_the_same_twice(tmp_path: Path) -> None:

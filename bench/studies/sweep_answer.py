@@ -1,7 +1,7 @@
 """The example sweep's answer, as the evaluation page shows it: top-1 after every comparison.
 
-    python -m bench.studies.sweep_answer            # the example, 100 a cell (about 4.5 min)
-    python -m bench.studies.sweep_answer --quick    # 10 participants a cell (about half a minute)
+    python -m bench.studies.sweep_answer            # the example sweep, 100 participants a cell
+    python -m bench.studies.sweep_answer --quick    # 10 participants a cell
 
 runs the real ``prefex sweep protocols/ramella2024-sweep.yaml --out DIR --serial`` (one core,
 in a fresh temporary DIR unless ``--out`` names one; the command's progress goes to stderr) and

@@ -8,7 +8,12 @@ these participants:
 - ``linear5`` / ``linear2``: linear people of true beta 5 / 2;
 - ``bias03`` / ``bias1``: linear people of beta 5 with a position bias of 0.3 / 1.0 (utility
   the second-walked profile gets; the order of each pair is randomized);
-- ``ideal``: ideal-point people of beta 5.
+- ``ideal``: ideal-point people of beta 5;
+- ``linear5_ob`` / ``bias03_ob`` / ``bias1_ob``: the same people, the learner inferring an
+  order bias (``learning.order_bias: 0.5``);
+- ``bias03_oracle`` / ``bias1_oracle``: the same people, the learner told their true order
+  bias (``learning.order_bias_mean`` 0.3 / 1.0 with ``order_bias`` 0: b known, belief.py), the
+  bound of what the answers support when nothing about the bias needs learning.
 
 Neither the queries nor the preferred profile depend on pi0 (nopreference.py), and
 P(no preference) for any other prior follows exactly from the one recorded at 0.5
@@ -71,6 +76,11 @@ CONDITIONS: dict[str, dict[str, Any]] = {
     "linear5_ob": {"beta": 5.0, "learning": {"order_bias": 0.5}},
     "bias03_ob": {"beta": 5.0, "position_bias": 0.3, "learning": {"order_bias": 0.5}},
     "bias1_ob": {"beta": 5.0, "position_bias": 1.0, "learning": {"order_bias": 0.5}},
+    # the oracle: the learner told the people's true order bias (learning.order_bias_mean with
+    # order_bias 0: b known and fixed, belief.py), the same people and answers as bias03 / bias1;
+    # what the answers support when nothing about the bias needs learning
+    "bias03_oracle": {"beta": 5.0, "position_bias": 0.3, "learning": {"order_bias_mean": 0.3}},
+    "bias1_oracle": {"beta": 5.0, "position_bias": 1.0, "learning": {"order_bias_mean": 1.0}},
 }
 #: (detected, fit) population pairs of the ROC section.
 ROC_PAIRS = (

@@ -19,7 +19,10 @@ utility the second-walked profile gets for free (prior N(0, sigma_b^2), drawn fr
 its own, ORDER_PRIOR, so w and beta draw as without it), and an answer to the pair (A, B) as
 walked has z = beta (w . (phi_A - phi_B) - b). The MH sweep moves b with a Gaussian random walk
 of step s sigma_b beside w and beta, accepted with the prior ratio. P(best) and the queries use
-w and beta alone (b shifts every pair's preference by the same amount).
+w and beta alone (b shifts every pair's preference by the same amount). ``order_bias_mean``
+mu_b is the prior's mean (N(mu_b, sigma_b^2)); with sigma_b = 0 and mu_b != 0 the bias is known:
+every particle carries b = mu_b and no sweep moves it (bench/no_preference.py's oracle, the
+learner told the people's true order bias).
 
 Every random draw comes from a stream keyed by the number of answers (see streams.py), so the
 particles are a deterministic function of the seed and the answers.
@@ -62,6 +65,7 @@ class ParticleBelief:
         resample_threshold: float = 0.5,
         move_sweeps: int = 5,
         order_bias: float = 0.0,
+        order_bias_mean: float = 0.0,
     ) -> None:
         rng = streams.generator(Purpose.PRIOR, 0)
         self.streams = streams
@@ -76,10 +80,13 @@ class ParticleBelief:
         else:
             self.beta = np.full(sample_count, float(beta))
         self.order_bias = order_bias
+        self.order_bias_mean = order_bias_mean
         self.bias: NDArray[np.float64] | None = None
         if order_bias > 0:
             bias_rng = streams.generator(Purpose.ORDER_PRIOR, 0)
-            self.bias = order_bias * bias_rng.standard_normal(sample_count)
+            self.bias = order_bias_mean + order_bias * bias_rng.standard_normal(sample_count)
+        elif order_bias_mean != 0:  # known, never moved
+            self.bias = np.full(sample_count, float(order_bias_mean))
         self.order_signs = np.zeros(0)  # the coefficient of b in each signed z: -sign
         self.magnitudes = np.zeros(0, dtype=int)  # a graded answer's |grade|, -1 if not graded
         self.log_weight = np.zeros(sample_count)
@@ -203,14 +210,18 @@ class ParticleBelief:
             proposed_beta = np.exp(np.clip(log_beta, low, high))
         proposed_bias: NDArray[np.float64] | None = None
         log_prior_ratio: NDArray[np.float64] | float = 0.0
-        if self.bias is not None:
-            scale = self.order_bias
+        if self.bias is not None and self.order_bias > 0:
+            scale, mean = self.order_bias, self.order_bias_mean
             proposed_bias = self.bias + self.step * scale * rng.standard_normal(self.sample_count)
-            log_prior_ratio = (self.bias**2 - proposed_bias**2) / (2.0 * scale**2)
+            log_prior_ratio = ((self.bias - mean) ** 2 - (proposed_bias - mean) ** 2) / (
+                2.0 * scale**2
+            )
+        elif self.bias is not None:  # known: every state, current and proposed, has it
+            proposed_bias = self.bias
         proposed_ll = self._full_log_likelihood(proposed_w, proposed_beta, proposed_bias)
         log_u = np.log(rng.random(self.sample_count))
         accept = inside & (log_u < proposed_ll - self.log_likelihood + log_prior_ratio)
-        if self.bias is not None and proposed_bias is not None:
+        if self.bias is not None and proposed_bias is not None and self.order_bias > 0:
             self.bias = np.where(accept, proposed_bias, self.bias)
         np.copyto(self.w, proposed_w, where=accept[:, None])
         self.beta = np.where(accept, proposed_beta, self.beta)

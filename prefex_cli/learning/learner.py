@@ -506,4 +506,5 @@ def _make_belief(settings: LearnerSettings, streams: RandomStreams, dimension: i
         settings.resample_threshold,
         settings.move_sweeps,
         settings.order_bias,
+        settings.order_bias_mean,
     )

@@ -380,6 +380,13 @@ class LearnerSettings:
         "0: not modelled)",
         Listed.WHEN_SET,
     )
+    order_bias_mean: float = key(
+        0.0,
+        in_range(-ORDER_BIAS_MAX, ORDER_BIAS_MAX),
+        "the prior mean of the order bias b (belief.py); with order_bias 0, b is known and "
+        "fixed at this value, an order effect measured beforehand (0: none)",
+        Listed.WHEN_SET,
+    )
     answers: str = key(
         "binary",
         Check(_answers, "binary, graded"),

@@ -155,3 +155,44 @@ def test_log_evidence_matches_the_mean_likelihood_of_prior_draws() -> None:
     log_weight = log_likelihood(5.0 * (reference @ differences.T), codes[None, :], 0.1).sum(axis=1)
     expected = float(np.log(np.mean(np.exp(log_weight - log_weight.max()))) + log_weight.max())
     assert belief.log_evidence == pytest.approx(expected, abs=0.05)
+
+
+def _log_sigmoid(x: np.ndarray) -> np.ndarray:
+    return -np.logaddexp(0.0, -x)
+
+
+def test_a_known_order_bias_is_in_every_answer_s_likelihood_and_never_moves() -> None:
+    """order_bias 0 with order_bias_mean b: every particle carries b (the oracle of
+    bench/no_preference.py); an answer A to (A, B) has log-likelihood log sigmoid(beta (w . (phi_A
+    - phi_B) - b)), an answer B log sigmoid(-beta (w . (phi_A - phi_B) - b)), and resample-move
+    keeps b."""
+    rng = np.random.default_rng(11)
+    w_star = uniform_sphere(rng, 1, 6)[0]
+    known = ParticleBelief(RandomStreams(4), 3000, 5.0, (0.5, 20.0), 0.1, 6, order_bias_mean=0.8)
+    plain = _belief(4, 3000)
+    assert known.bias is not None and np.all(known.bias == 0.8)
+    np.testing.assert_array_equal(known.w, plain.w)  # the same prior draws of w
+    first, code = _answers(rng, w_star, 1, 5.0)[0]
+    w = known.w.copy()
+    known.record(first, code)
+    utility = w @ first - 0.8
+    expected = _log_sigmoid(5.0 * utility) if code > 0 else _log_sigmoid(-5.0 * utility)
+    # the answer's predictive probability is the prior mean of its likelihood (recorded before
+    # any resampling, which this informative first answer may trigger)
+    mean_likelihood = float(np.mean(np.exp(expected)))
+    assert known.log_predictive[0] == pytest.approx(np.log(mean_likelihood), abs=1e-9)
+    plain.record(first, code)
+    assert abs(plain.log_predictive[0] - np.log(mean_likelihood)) > 0.01  # b matters
+    for difference, code in _answers(rng, w_star, 40, 5.0):
+        known.record(difference, code)
+    assert known.resample_count > 0 and np.all(known.bias == 0.8)
+
+
+def test_the_order_bias_prior_is_centred_on_its_mean() -> None:
+    belief = ParticleBelief(
+        RandomStreams(2), 20000, None, (0.5, 20.0), 0.1, 6, order_bias=0.5, order_bias_mean=-0.4
+    )
+    assert belief.bias is not None
+    # mean within 4 standard errors (0.5 / sqrt(20000) = 0.0035), sd within 2 %
+    assert abs(float(np.mean(belief.bias)) + 0.4) <= 4 * 0.5 / np.sqrt(20000)
+    assert float(np.std(belief.bias)) == pytest.approx(0.5, rel=0.02)

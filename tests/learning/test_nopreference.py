@@ -298,3 +298,20 @@ def test_the_fit_record_round_trips_its_new_fields_and_reads_old_ones() -> None:
     old.pop("order_bias", None)
     read = decode(FitRecord, old, "fit")
     assert read.no_preference is None and read.predictive_z is None and read.order_bias is None
+
+
+def test_a_known_order_bias_is_reported_with_no_spread_and_read_from_the_protocol() -> None:
+    features = np.random.default_rng(5).random((12, 6))
+    settings = LearnerSettings(
+        prior_samples=2000, scoring_samples=200, seed=5, order_bias_mean=1.0, model="linear"
+    )
+    learner = Learner(features, settings)
+    _walk(learner, "BABB")
+    assert learner.order_bias() == pytest.approx((1.0, 0.0))
+    spec = protocol_from_text("learning:\n  order_bias_mean: -0.3\n")
+    assert spec.learning.order_bias_mean == -0.3
+    assert spec.learning.to_document()["order_bias_mean"] == -0.3
+    assert "order_bias_mean" not in protocol_from_text("name: x\n").learning.to_document()
+    with pytest.raises(ProtocolError) as caught:
+        protocol_from_text("learning:\n  order_bias_mean: 3\n")
+    assert "learning.order_bias_mean: expected a number in [-2, 2], got 3" in str(caught.value)

@@ -58,7 +58,7 @@ MISTAKES = [
         HEADER + "axes:\n  learning.acquistion: [auto]\n",
         "axes.learning.acquistion: unknown key (known keys here: acquisition, answers, beta, "
         "beta_prior, equal_delta, exclude_asked, fit_threshold, linear_prior, mode, model, "
-        "no_preference, order_bias, predictive_z, prior_samples, stop)",
+        "no_preference, order_bias, order_bias_mean, predictive_z, prior_samples, stop)",
     ),
     (
         HEADER + "axes:\n  learning.acquisition: [auto, bogus]\n",

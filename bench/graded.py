@@ -8,6 +8,12 @@ for binary answers, after each comparison up to --binary-comparisons, so the com
 answers need to match 12 graded ones can be read off. Mean over seeds (standard error across
 seeds). Writes bench/results/graded-<date>.json.
 
+The binary run has the no-preference component on at bench.no_preference's REFERENCE_PRIOR:
+it changes P(best) alone, never the queries or the pick (nopreference.py), so top-1 and
+regret are those of the learner without it, and with beta inferred and 16 comparisons the
+binary run is bench.no_preference's ``linear5`` condition, whose cached runs (``--cache``, the
+same directory) serve both.
+
     python -m bench.graded [--seeds 101,102] [--participants 40] [--binary-comparisons 16]
                            [--beta known|inferred] [--jobs 1] [--cache DIR]
 """
@@ -26,6 +32,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from bench.no_preference import REFERENCE_PRIOR
 from bench.studies import REPORT_SEEDS, mean_se, run_traces
 from prefex_cli.learning.stopping import NO_STOP
 from prefex_cli.protocol import load_protocol
@@ -57,9 +64,13 @@ def main() -> None:
         jobs=args.jobs,
     )
     graded_spec = replace(spec, learning=replace(spec.learning, answers="graded"))
+    binary_spec = replace(spec, learning=replace(spec.learning, no_preference=REFERENCE_PRIOR))
     runs = {
         "graded": (replace(base, protocol=graded_spec, comparisons=12), 12),
-        "binary": (replace(base, comparisons=args.binary_comparisons), args.binary_comparisons),
+        "binary": (
+            replace(base, protocol=binary_spec, comparisons=args.binary_comparisons),
+            args.binary_comparisons,
+        ),
     }
     figures: dict[str, Any] = {}
     for name, (config, count) in runs.items():

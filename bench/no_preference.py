@@ -9,8 +9,8 @@ these participants:
 - ``bias03`` / ``bias1``: linear people of beta 5 with a position bias of 0.3 / 1.0 (utility
   the second-walked profile gets; the order of each pair is randomized);
 - ``ideal``: ideal-point people of beta 5;
-- ``linear5_ob`` / ``bias03_ob`` / ``bias1_ob``: the same people, the learner inferring an
-  order bias (``learning.order_bias: 0.5``);
+- ``linear5_ob`` / ``random_ob`` / ``bias03_ob`` / ``bias1_ob``: the same people, the learner
+  inferring an order bias (``learning.order_bias: 0.5``);
 - ``bias03_oracle`` / ``bias1_oracle``: the same people, the learner told their true order
   bias (``learning.order_bias_mean`` 0.3 / 1.0 with ``order_bias`` 0: b known, belief.py), the
   bound of what the answers support when nothing about the bias needs learning.
@@ -74,6 +74,7 @@ CONDITIONS: dict[str, dict[str, Any]] = {
     "linear5_known": {"beta": 5.0, "model_beta": 5.0},
     # the learner infers an order bias (learning.order_bias: ORDER_BIAS, belief.py)
     "linear5_ob": {"beta": 5.0, "learning": {"order_bias": 0.5}},
+    "random_ob": {"beta": 1e-6, "learning": {"order_bias": 0.5}},
     "bias03_ob": {"beta": 5.0, "position_bias": 0.3, "learning": {"order_bias": 0.5}},
     "bias1_ob": {"beta": 5.0, "position_bias": 1.0, "learning": {"order_bias": 0.5}},
     # the oracle: the learner told the people's true order bias (learning.order_bias_mean with

@@ -40,6 +40,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import argparse
 import json
 import math
+import subprocess
 import sys
 import time
 from dataclasses import replace
@@ -49,7 +50,9 @@ from typing import Any
 import numpy as np
 
 from bench.calibration import calibration_report, print_reliability
+from bench.results import machine
 from bench.studies import TUNING_SEEDS, Traces, finite, mean_se, run_traces
+from prefex_cli import __version__
 from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, NO_PREFERENCE_BAYES_FACTOR
 from prefex_cli.learning.stopping import AUTO_STOP, NO_PREFERENCE_STOP, NO_STOP, StopRule
 from prefex_cli.protocol import load_protocol
@@ -93,6 +96,13 @@ ROC_PAIRS = (
 FALSE_ALARMS = (0.05, 0.10)
 FACTORS = (1.5, 2.0, 3.0, 4.0)
 GUARDS = (0.05, 0.2, 0.35, 0.5, 1.01)  # 1.01: no guard
+#: The priors of the trade-off section (prior_tradeoff): what random answerers claim and what
+#: linear people lose as pi0 grows, on the same runs.
+TRADEOFF_PRIORS = (*(round(0.5 + 0.02 * i, 2) for i in range(25)), 0.99)
+TRADEOFF_KEYS = ("p_best_claimed_12", "p_no_preference_12", "stopped_by_12", "auto_walked",
+                 "auto_top1", "auto_regret", "flag_all_2")  # fmt: skip
+#: The width of the recalibration slope's 95 % interval issue 29 asks for.
+SLOPE_WIDTH = 0.2
 
 
 def _logit(p: np.ndarray | float) -> np.ndarray:
@@ -251,6 +261,11 @@ def main() -> None:
             } | {"auto_walked_distribution": walked_distribution(per_seed, prior, profiles)}
     _print(results)
     results["roc"] = _roc(last_traces)
+    if "random" in last_traces and "linear5" in last_traces:
+        results["prior_tradeoff"] = prior_tradeoff(
+            {name: _per_seed(last_traces[name], seeds) for name in ("random", "linear5")},
+            profiles,
+        )
     if pooled_linear:
         calibrations = {}
         for prior in (0.0, REFERENCE_PRIOR):
@@ -259,6 +274,9 @@ def main() -> None:
             )
             hits = np.array([t.top1[COMPARISONS - 1] for t in pooled_linear], dtype=float)
             calibrations[f"prior_{prior:g}"] = calibration_report(claimed, hits)
+            calibrations[f"prior_{prior:g}"]["slope_width"] = slope_width(
+                calibrations[f"prior_{prior:g}"]["recalibration"], len(claimed)
+            )
             print(f"\nreliability, linear5 pooled, prior {prior:g}:")
             print_reliability(calibrations[f"prior_{prior:g}"]["bins"])
             print(f"calibration, linear5 pooled, prior {prior:g}: " + json.dumps(
@@ -278,8 +296,65 @@ def main() -> None:
         args.out or RESULTS / f"no_preference-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}.json"
     )
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(document, indent=1) + "\n")
+    out.write_text(json.dumps(kept(out) | document, indent=1) + "\n")
     print(f"\nwritten {out} ({document['seconds']:.0f} s)")
+
+
+def kept(out: Path) -> dict[str, Any]:
+    """What a result file says that a run does not measure (its place and heading on the
+    evaluation page, and the write-up), kept when the run rewrites the file, with this run's
+    machine and prefex version (as bench/results.py ``record`` writes them)."""
+    previous = json.loads(out.read_text()) if out.exists() else {}
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+        text=True, check=False,
+    ).stdout.strip()  # fmt: skip
+    return {key: previous[key] for key in ("order", "title", "finding") if key in previous} | {
+        "machine": machine(),
+        "prefex": f"{__version__} at {commit}",
+    }
+
+
+def slope_width(recalibration: dict[str, float], participants: int) -> dict[str, float]:
+    """The recalibration slope's 95 % interval width, and the participants an interval of
+    SLOPE_WIDTH would need (the width falls as 1 / sqrt(n): n (width / SLOPE_WIDTH)^2)."""
+    width = recalibration["slope_high"] - recalibration["slope_low"]
+    return {
+        "width": width,
+        "target": SLOPE_WIDTH,
+        f"participants_for_{SLOPE_WIDTH:g}": participants * (width / SLOPE_WIDTH) ** 2,
+    }
+
+
+def _per_seed(traces: list[ParticipantTrace], seeds: list[int]) -> list[list[ParticipantTrace]]:
+    """The pooled traces of a condition split back into its seeds (run in seed order)."""
+    size = len(traces) // len(seeds)
+    return [traces[i * size : (i + 1) * size] for i in range(len(seeds))]
+
+
+def prior_tradeoff(
+    per_seed: dict[str, list[list[ParticipantTrace]]], profiles: int
+) -> dict[str, Any]:
+    """For each prior of TRADEOFF_PRIORS, TRADEOFF_KEYS of random answerers and of linear
+    people (mean over seeds, se across seeds), and the smallest prior at which random
+    answerers' mean claimed P(best) after 12 is at most 0.06 (issue 29's target), with what
+    linear people claim, walk and reach there."""
+    rows: dict[str, Any] = {}
+    for prior in TRADEOFF_PRIORS:
+        row = {}
+        for name, seeds in per_seed.items():
+            per = [figures(tuple(traces), prior, profiles) for traces in seeds]
+            row[name] = {key: mean_se([f[key] for f in per]) for key in TRADEOFF_KEYS}
+        rows[f"{prior:g}"] = row
+    reaching = [
+        p for p in TRADEOFF_PRIORS if rows[f"{p:g}"]["random"]["p_best_claimed_12"][0] <= 0.06
+    ]
+    first = reaching[0] if reaching else None
+    return {
+        "priors": rows,
+        "smallest_prior_random_claim_0.06": first,
+        "at_smallest": None if first is None else rows[f"{first:g}"],
+    }
 
 
 def _roc(traces: dict[str, list[ParticipantTrace]]) -> dict[str, Any]:

@@ -32,7 +32,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from bench.no_preference import REFERENCE_PRIOR
+from bench.no_preference import REFERENCE_PRIOR, kept
 from bench.studies import REPORT_SEEDS, mean_se, run_traces
 from prefex_cli.learning.stopping import NO_STOP
 from prefex_cli.protocol import load_protocol
@@ -118,7 +118,7 @@ def main() -> None:
     stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
     out = args.out or RESULTS / f"graded-{stamp}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(document, indent=1) + "\n")
+    out.write_text(json.dumps(kept(out) | document, indent=1) + "\n")
     print(f"written {out}")
 
 

@@ -20,7 +20,9 @@ P(no preference) for any other prior follows exactly from the one recorded at 0.
 (logit P0 = logit pi0 + log Z0 / Z), so every prior of PRIORS, and pi0 = 0 (the learner of
 before), is evaluated on the same runs: the mean claimed P(best) of the preferred profile
 after 12 comparisons, the share of sessions ``stop: auto`` ends by comparison 12 (with the
-no-preference guard of stopping.py), top-1 and regret under ``stop: auto``, and the share
+no-preference guard of stopping.py), top-1 and regret under ``stop: auto`` and under
+PLANNABLE_STOP (with the comparisons each walks: mean, and pooled median, 90th percentile and
+maximum), and the share
 flagged after 12 by the fit check (Z0 / Z >= NO_PREFERENCE_BAYES_FACTOR, the predictive
 check z <= -z* for each z* of Z_THRESHOLDS, the family Bayes factor >= MISFIT_BAYES_FACTOR).
 Then the calibration of the default learner's claims on linear5 pooled (calibration.py).
@@ -54,7 +56,13 @@ from bench.results import machine
 from bench.studies import TUNING_SEEDS, Traces, finite, mean_se, run_traces
 from prefex_cli import __version__
 from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, NO_PREFERENCE_BAYES_FACTOR
-from prefex_cli.learning.stopping import AUTO_STOP, NO_PREFERENCE_STOP, NO_STOP, StopRule
+from prefex_cli.learning.stopping import (
+    AUTO_STOP,
+    NO_PREFERENCE_STOP,
+    NO_STOP,
+    PLANNABLE_STOP,
+    StopRule,
+)
 from prefex_cli.protocol import load_protocol
 from prefex_cli.simulate import ParticipantTrace, SimulationConfig
 
@@ -178,6 +186,10 @@ def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
             row[f"flag_all_{z:g}"] = float(nopref or family or predictive)
         for factor in FACTORS:
             row[f"flag_bf_{factor:g}"] = float(log_factor >= math.log(factor))
+        walked_p, top1_p, regret_p = stop_outcome(trace, PLANNABLE_STOP, chance, claimed)
+        row["plannable_walked"] = float(walked_p)
+        row["plannable_top1"] = float(top1_p)
+        row["plannable_regret"] = regret_p
         for guard in GUARDS:
             walked_g, top1_g, regret_g = stop_outcome(trace, AUTO_STOP, chance, claimed, guard)
             row[f"stopped_by_12_guard_{guard:g}"] = float(walked_g <= COMPARISONS)
@@ -189,14 +201,14 @@ def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
 
 
 def walked_distribution(
-    per_seed: dict[int, Traces], prior: float, profiles: int
+    per_seed: dict[int, Traces], prior: float, profiles: int, rule: StopRule = AUTO_STOP
 ) -> dict[str, float]:
-    """Median, 90th percentile and maximum of the comparisons ``stop: auto`` walks (pooled)."""
+    """Median, 90th percentile and maximum of the comparisons ``rule`` walks (pooled)."""
     walked = []
     for traces in per_seed.values():
         for trace in traces:
             chance, claimed = at_prior(trace, prior, profiles)
-            walked.append(stop_outcome(trace, AUTO_STOP, chance, claimed)[0])
+            walked.append(stop_outcome(trace, rule, chance, claimed)[0])
     array = np.array(walked, dtype=float)
     return {
         "median": float(np.median(array)),
@@ -258,7 +270,12 @@ def main() -> None:
             per = [figures(traces, prior, profiles) for traces in per_seed.values()]
             results[name][f"prior_{prior:g}"] = {
                 key: mean_se([f[key] for f in per]) for key in per[0]
-            } | {"auto_walked_distribution": walked_distribution(per_seed, prior, profiles)}
+            } | {
+                "auto_walked_distribution": walked_distribution(per_seed, prior, profiles),
+                "plannable_walked_distribution": walked_distribution(
+                    per_seed, prior, profiles, PLANNABLE_STOP
+                ),
+            }
     _print(results)
     results["roc"] = _roc(last_traces)
     if "random" in last_traces and "linear5" in last_traces:

@@ -319,14 +319,16 @@ def main() -> None:
 
 def kept(out: Path) -> dict[str, Any]:
     """What a result file says that a run does not measure (its place and heading on the
-    evaluation page, and the write-up), kept when the run rewrites the file, with this run's
-    machine and prefex version (as bench/results.py ``record`` writes them)."""
+    evaluation page, the write-up and how the page shows the figures), kept when the run
+    rewrites the file, with this run's machine and prefex version (as bench/results.py
+    ``record`` writes them)."""
     previous = json.loads(out.read_text()) if out.exists() else {}
     commit = subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
         text=True, check=False,
     ).stdout.strip()  # fmt: skip
-    return {key: previous[key] for key in ("order", "title", "finding") if key in previous} | {
+    keys = ("order", "title", "finding", "list_figures", "table")
+    return {key: previous[key] for key in keys if key in previous} | {
         "machine": machine(),
         "prefex": f"{__version__} at {commit}",
     }

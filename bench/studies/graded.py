@@ -8,6 +8,12 @@ for binary answers, after each comparison up to --binary-comparisons, so the com
 answers need to match 12 graded ones can be read off. Mean over seeds (standard error across
 seeds). Writes bench/results/graded-<date>.json.
 
+The binary run has the no-preference component on at bench.studies.no_preference's REFERENCE_PRIOR:
+it changes P(best) alone, never the queries or the pick (nopreference.py), so top-1 and
+regret are those of the learner without it, and with beta inferred and 16 comparisons the
+binary run is bench.studies.no_preference's ``linear5`` condition, whose cached runs
+(``--cache``, the same directory) serve both.
+
     python -m bench.studies.graded [--seeds 101,102] [--participants 40] [--binary-comparisons 16]
                                    [--beta known|inferred] [--jobs 1] [--cache DIR]
 """
@@ -27,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from bench.studies.common import REPORT_SEEDS, mean_se, run_traces
+from bench.studies.no_preference import REFERENCE_PRIOR, kept
 from prefex_cli.learning.stopping import NO_STOP
 from prefex_cli.protocol import load_protocol
 from prefex_cli.simulate import SimulationConfig
@@ -57,9 +64,13 @@ def main() -> None:
         jobs=args.jobs,
     )
     graded_spec = replace(spec, learning=replace(spec.learning, answers="graded"))
+    binary_spec = replace(spec, learning=replace(spec.learning, no_preference=REFERENCE_PRIOR))
     runs = {
         "graded": (replace(base, protocol=graded_spec, comparisons=12), 12),
-        "binary": (replace(base, comparisons=args.binary_comparisons), args.binary_comparisons),
+        "binary": (
+            replace(base, protocol=binary_spec, comparisons=args.binary_comparisons),
+            args.binary_comparisons,
+        ),
     }
     figures: dict[str, Any] = {}
     for name, (config, count) in runs.items():
@@ -107,7 +118,7 @@ def main() -> None:
     stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
     out = args.out or RESULTS / f"graded-{stamp}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(document, indent=1) + "\n")
+    out.write_text(json.dumps(kept(out) | document, indent=1) + "\n")
     print(f"written {out}")
 
 

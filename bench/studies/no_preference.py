@@ -8,14 +8,21 @@ these participants:
 - ``linear5`` / ``linear2``: linear people of true beta 5 / 2;
 - ``bias03`` / ``bias1``: linear people of beta 5 with a position bias of 0.3 / 1.0 (utility
   the second-walked profile gets; the order of each pair is randomized);
-- ``ideal``: ideal-point people of beta 5.
+- ``ideal``: ideal-point people of beta 5;
+- ``linear5_ob`` / ``random_ob`` / ``bias03_ob`` / ``bias1_ob``: the same people, the learner
+  inferring an order bias (``learning.order_bias: 0.5``);
+- ``bias03_oracle`` / ``bias1_oracle``: the same people, the learner told their true order
+  bias (``learning.order_bias_mean`` 0.3 / 1.0 with ``order_bias`` 0: b known, belief.py), the
+  bound of what the answers support when nothing about the bias needs learning.
 
 Neither the queries nor the preferred profile depend on pi0 (nopreference.py), and
 P(no preference) for any other prior follows exactly from the one recorded at 0.5
 (logit P0 = logit pi0 + log Z0 / Z), so every prior of PRIORS, and pi0 = 0 (the learner of
 before), is evaluated on the same runs: the mean claimed P(best) of the preferred profile
 after 12 comparisons, the share of sessions ``stop: auto`` ends by comparison 12 (with the
-no-preference guard of stopping.py), top-1 and regret under ``stop: auto``, and the share
+no-preference guard of stopping.py), top-1 and regret under ``stop: auto`` and under
+PLANNABLE_STOP (with the comparisons each walks: mean, and pooled median, 90th percentile and
+maximum), and the share
 flagged after 12 by the fit check (Z0 / Z >= NO_PREFERENCE_BAYES_FACTOR, the predictive
 check z <= -z* for each z* of Z_THRESHOLDS, the family Bayes factor >= MISFIT_BAYES_FACTOR).
 Then the calibration of the default learner's claims on linear5 pooled (calibration.py).
@@ -35,6 +42,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import argparse
 import json
 import math
+import subprocess
 import sys
 import time
 from dataclasses import replace
@@ -43,10 +51,18 @@ from typing import Any
 
 import numpy as np
 
+from bench.results import machine
 from bench.studies.calibration import calibration_report, print_reliability
 from bench.studies.common import TUNING_SEEDS, Traces, finite, mean_se, run_traces
+from prefex_cli import __version__
 from prefex_cli.learning.fit import MISFIT_BAYES_FACTOR, NO_PREFERENCE_BAYES_FACTOR
-from prefex_cli.learning.stopping import AUTO_STOP, NO_PREFERENCE_STOP, NO_STOP, StopRule
+from prefex_cli.learning.stopping import (
+    AUTO_STOP,
+    NO_PREFERENCE_STOP,
+    NO_STOP,
+    PLANNABLE_STOP,
+    StopRule,
+)
 from prefex_cli.protocol import load_protocol
 from prefex_cli.simulate import ParticipantTrace, SimulationConfig
 
@@ -69,8 +85,14 @@ CONDITIONS: dict[str, dict[str, Any]] = {
     "linear5_known": {"beta": 5.0, "model_beta": 5.0},
     # the learner infers an order bias (learning.order_bias: ORDER_BIAS, belief.py)
     "linear5_ob": {"beta": 5.0, "learning": {"order_bias": 0.5}},
+    "random_ob": {"beta": 1e-6, "learning": {"order_bias": 0.5}},
     "bias03_ob": {"beta": 5.0, "position_bias": 0.3, "learning": {"order_bias": 0.5}},
     "bias1_ob": {"beta": 5.0, "position_bias": 1.0, "learning": {"order_bias": 0.5}},
+    # the oracle: the learner told the people's true order bias (learning.order_bias_mean with
+    # order_bias 0: b known and fixed, belief.py), the same people and answers as bias03 / bias1;
+    # what the answers support when nothing about the bias needs learning
+    "bias03_oracle": {"beta": 5.0, "position_bias": 0.3, "learning": {"order_bias_mean": 0.3}},
+    "bias1_oracle": {"beta": 5.0, "position_bias": 1.0, "learning": {"order_bias_mean": 1.0}},
 }
 #: (detected, fit) population pairs of the ROC section.
 ROC_PAIRS = (
@@ -82,6 +104,13 @@ ROC_PAIRS = (
 FALSE_ALARMS = (0.05, 0.10)
 FACTORS = (1.5, 2.0, 3.0, 4.0)
 GUARDS = (0.05, 0.2, 0.35, 0.5, 1.01)  # 1.01: no guard
+#: The priors of the trade-off section (prior_tradeoff): what random answerers claim and what
+#: linear people lose as pi0 grows, on the same runs.
+TRADEOFF_PRIORS = (*(round(0.5 + 0.02 * i, 2) for i in range(25)), 0.99)
+TRADEOFF_KEYS = ("p_best_claimed_12", "p_no_preference_12", "stopped_by_12", "auto_walked",
+                 "auto_top1", "auto_regret", "flag_all_2")  # fmt: skip
+#: The width of the recalibration slope's 95 % interval issue 29 asks for.
+SLOPE_WIDTH = 0.2
 
 
 def _logit(p: np.ndarray | float) -> np.ndarray:
@@ -157,6 +186,10 @@ def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
             row[f"flag_all_{z:g}"] = float(nopref or family or predictive)
         for factor in FACTORS:
             row[f"flag_bf_{factor:g}"] = float(log_factor >= math.log(factor))
+        walked_p, top1_p, regret_p = stop_outcome(trace, PLANNABLE_STOP, chance, claimed)
+        row["plannable_walked"] = float(walked_p)
+        row["plannable_top1"] = float(top1_p)
+        row["plannable_regret"] = regret_p
         for guard in GUARDS:
             walked_g, top1_g, regret_g = stop_outcome(trace, AUTO_STOP, chance, claimed, guard)
             row[f"stopped_by_12_guard_{guard:g}"] = float(walked_g <= COMPARISONS)
@@ -168,14 +201,14 @@ def figures(traces: Traces, prior: float, profiles: int) -> dict[str, float]:
 
 
 def walked_distribution(
-    per_seed: dict[int, Traces], prior: float, profiles: int
+    per_seed: dict[int, Traces], prior: float, profiles: int, rule: StopRule = AUTO_STOP
 ) -> dict[str, float]:
-    """Median, 90th percentile and maximum of the comparisons ``stop: auto`` walks (pooled)."""
+    """Median, 90th percentile and maximum of the comparisons ``rule`` walks (pooled)."""
     walked = []
     for traces in per_seed.values():
         for trace in traces:
             chance, claimed = at_prior(trace, prior, profiles)
-            walked.append(stop_outcome(trace, AUTO_STOP, chance, claimed)[0])
+            walked.append(stop_outcome(trace, rule, chance, claimed)[0])
     array = np.array(walked, dtype=float)
     return {
         "median": float(np.median(array)),
@@ -237,9 +270,19 @@ def main() -> None:
             per = [figures(traces, prior, profiles) for traces in per_seed.values()]
             results[name][f"prior_{prior:g}"] = {
                 key: mean_se([f[key] for f in per]) for key in per[0]
-            } | {"auto_walked_distribution": walked_distribution(per_seed, prior, profiles)}
+            } | {
+                "auto_walked_distribution": walked_distribution(per_seed, prior, profiles),
+                "plannable_walked_distribution": walked_distribution(
+                    per_seed, prior, profiles, PLANNABLE_STOP
+                ),
+            }
     _print(results)
     results["roc"] = _roc(last_traces)
+    if "random" in last_traces and "linear5" in last_traces:
+        results["prior_tradeoff"] = prior_tradeoff(
+            {name: _per_seed(last_traces[name], seeds) for name in ("random", "linear5")},
+            profiles,
+        )
     if pooled_linear:
         calibrations = {}
         for prior in (0.0, REFERENCE_PRIOR):
@@ -248,6 +291,9 @@ def main() -> None:
             )
             hits = np.array([t.top1[COMPARISONS - 1] for t in pooled_linear], dtype=float)
             calibrations[f"prior_{prior:g}"] = calibration_report(claimed, hits)
+            calibrations[f"prior_{prior:g}"]["slope_width"] = slope_width(
+                calibrations[f"prior_{prior:g}"]["recalibration"], len(claimed)
+            )
             print(f"\nreliability, linear5 pooled, prior {prior:g}:")
             print_reliability(calibrations[f"prior_{prior:g}"]["bins"])
             print(f"calibration, linear5 pooled, prior {prior:g}: " + json.dumps(
@@ -267,8 +313,67 @@ def main() -> None:
         args.out or RESULTS / f"no_preference-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}.json"
     )
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(document, indent=1) + "\n")
+    out.write_text(json.dumps(kept(out) | document, indent=1) + "\n")
     print(f"\nwritten {out} ({document['seconds']:.0f} s)")
+
+
+def kept(out: Path) -> dict[str, Any]:
+    """What a result file says that a run does not measure (its place and heading on the
+    evaluation page, the write-up and how the page shows the figures), kept when the run
+    rewrites the file, with this run's machine and prefex version (as bench/results.py
+    ``record`` writes them)."""
+    previous = json.loads(out.read_text()) if out.exists() else {}
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+        text=True, check=False,
+    ).stdout.strip()  # fmt: skip
+    keys = ("order", "title", "finding", "list_figures", "table")
+    return {key: previous[key] for key in keys if key in previous} | {
+        "machine": machine(),
+        "prefex": f"{__version__} at {commit}",
+    }
+
+
+def slope_width(recalibration: dict[str, float], participants: int) -> dict[str, float]:
+    """The recalibration slope's 95 % interval width, and the participants an interval of
+    SLOPE_WIDTH would need (the width falls as 1 / sqrt(n): n (width / SLOPE_WIDTH)^2)."""
+    width = recalibration["slope_high"] - recalibration["slope_low"]
+    return {
+        "width": width,
+        "target": SLOPE_WIDTH,
+        f"participants_for_{SLOPE_WIDTH:g}": participants * (width / SLOPE_WIDTH) ** 2,
+    }
+
+
+def _per_seed(traces: list[ParticipantTrace], seeds: list[int]) -> list[list[ParticipantTrace]]:
+    """The pooled traces of a condition split back into its seeds (run in seed order)."""
+    size = len(traces) // len(seeds)
+    return [traces[i * size : (i + 1) * size] for i in range(len(seeds))]
+
+
+def prior_tradeoff(
+    per_seed: dict[str, list[list[ParticipantTrace]]], profiles: int
+) -> dict[str, Any]:
+    """For each prior of TRADEOFF_PRIORS, TRADEOFF_KEYS of random answerers and of linear
+    people (mean over seeds, se across seeds), and the smallest prior at which random
+    answerers' mean claimed P(best) after 12 is at most 0.06 (issue 29's target), with what
+    linear people claim, walk and reach there."""
+    rows: dict[str, Any] = {}
+    for prior in TRADEOFF_PRIORS:
+        row = {}
+        for name, seeds in per_seed.items():
+            per = [figures(tuple(traces), prior, profiles) for traces in seeds]
+            row[name] = {key: mean_se([f[key] for f in per]) for key in TRADEOFF_KEYS}
+        rows[f"{prior:g}"] = row
+    reaching = [
+        p for p in TRADEOFF_PRIORS if rows[f"{p:g}"]["random"]["p_best_claimed_12"][0] <= 0.06
+    ]
+    first = reaching[0] if reaching else None
+    return {
+        "priors": rows,
+        "smallest_prior_random_claim_0.06": first,
+        "at_smallest": None if first is None else rows[f"{first:g}"],
+    }
 
 
 def _roc(traces: dict[str, list[ParticipantTrace]]) -> dict[str, Any]:

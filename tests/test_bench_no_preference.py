@@ -74,3 +74,19 @@ def test_the_people_a_slope_interval_of_width_0_2_needs_scale_with_its_square() 
     assert math.isclose(
         slope_width({"slope_low": 0.9, "slope_high": 1.1}, 80)["participants_for_0.2"], 80
     )
+
+
+def test_the_lengths_protocol_show_prints_are_the_report_s_figures() -> None:
+    """`prefex protocol show` prints a stopping rule's measured lengths from MEASURED_LENGTHS:
+    they are the report's linear people, the no-preference component off."""
+    import json
+    from pathlib import Path
+
+    from prefex_cli.learning.stopping import AUTO_STOP, MEASURED_LENGTHS, PLANNABLE_STOP
+
+    report = Path(__file__).parents[1] / "bench" / "results" / "no_preference-report.json"
+    linear = json.loads(report.read_text(encoding="utf-8"))["figures"]["linear5"]["prior_0"]
+    for rule, key in ((AUTO_STOP, "auto"), (PLANNABLE_STOP, "plannable")):
+        shown = linear[f"{key}_walked_distribution"]
+        median, p90, most, _ = MEASURED_LENGTHS[rule]
+        assert (median, p90, most) == (shown["median"], shown["p90"], shown["max"])

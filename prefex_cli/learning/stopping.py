@@ -182,10 +182,12 @@ AUTO_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=16)  # benc
 #: seeds): set it as a learning.stop mapping.
 PLANNABLE_STOP = StopRule(p_best=0.45, min_comparisons=8, max_comparisons=14)
 #: Measured comparisons walked (median, 90th percentile, maximum, where measured).
-_MEASURED_ON = "120 simulated linear people of beta 5, beta inferred, bench.studies.no_preference"
+#: bench/results/no_preference-report.json holds the run (tests/test_bench_no_preference.py
+#: checks that these are its figures).
+_MEASURED_ON = "1000 simulated linear people of beta 5, beta inferred; docs/evaluation.md"
 MEASURED_LENGTHS: dict[StopRule, tuple[float, float, float, str]] = {
-    AUTO_STOP: (10.5, 16, 16, _MEASURED_ON),
-    PLANNABLE_STOP: (10.5, 14, 14, _MEASURED_ON),
+    AUTO_STOP: (11, 16, 16, _MEASURED_ON),
+    PLANNABLE_STOP: (11, 14, 14, _MEASURED_ON),
 }
 STOP_KEYS = ("p_best", "expected_regret", "min_comparisons", "max_comparisons")
 

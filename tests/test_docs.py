@@ -225,3 +225,30 @@ def test_the_fit_testing_protocol_change_asks_two_family_pairs_after_the_usual_t
     fixed_steps = [AcquisitionSchedule.parse(fixed).name_at(k) for k in range(14)]
     default = AcquisitionSchedule.parse(FIXED_BETA_SCHEDULE)
     assert fixed_steps == [default.name_at(k) for k in range(12)] + ["model_information"] * 2
+
+
+def _values(value: Any) -> list[float]:
+    """Every number held in a result file's figures or table (strings too: table cells)."""
+    if isinstance(value, dict):
+        return [x for item in value.values() for x in _values(item)]
+    if isinstance(value, list):
+        return [x for item in value for x in _values(item)]
+    if isinstance(value, bool) or value is None:
+        return []
+    if isinstance(value, int | float):
+        return [float(value)]
+    return [float(n) for n in re.findall(r"-?\d+(?:\.\d+)?", str(value).replace(",", ""))]
+
+
+def test_every_measured_figure_in_a_finding_is_one_of_its_files_figures() -> None:
+    """A finding is prose written from its run: each decimal it quotes (a measured figure;
+    whole numbers are counts, seeds and settings) is one of its own file's figures or table
+    cells, at the precision it is quoted (or as a percentage of one)."""
+    for name, result in load_results():
+        figures = _values([result.get("figures"), result.get("table")])
+        for quoted in re.findall(r"(?<![\w.])(\d+\.\d+)(?![\w.])", result.get("finding", "")):
+            places, value = len(quoted.split(".")[1]), float(quoted)
+            assert any(
+                abs(round(x, places) - value) < 1e-9 or abs(round(100 * x, places) - value) < 1e-9
+                for x in figures
+            ), f"{name}: {quoted} is in the finding but not among the figures"

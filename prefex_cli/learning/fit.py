@@ -15,14 +15,15 @@ measures the rates on the report seeds. Twelve
 answers carry little evidence about the family: a warning is a reason to look, and its absence
 is no proof of fit (docs/learner.md; the figures in docs/evaluation.md).
 
-Two absolute checks come before the family comparison when the protocol turns them on
-(nopreference.py, docs/learner.md): with ``learning.no_preference`` the answers are flagged
-when the Bayes factor Z0 / Z of "no preference" against the model in use is at least
-NO_PREFERENCE_BAYES_FACTOR ("these answers do not show a consistent preference"), with
-``learning.predictive_z`` when the predictive check's z is at or below -predictive_z (the
-answers were less predictable than the model in use expects), and with ``learning.order_bias``
-when the inferred order bias b is strong (|E[b]| >= ORDER_BIAS_FLAG and >= 2 sd(b)). These
-flag the ``average`` model too.
+Absolute checks (nopreference.py, docs/learner.md), which flag the ``average`` model too:
+with ``learning.no_preference`` the answers are flagged when the Bayes factor Z0 / Z of "no
+preference" against the model in use is at least NO_PREFERENCE_BAYES_FACTOR ("these answers do
+not show a consistent preference"), and with ``learning.order_bias`` when the inferred order
+bias b is strong (|E[b]| >= ORDER_BIAS_FLAG and >= 2 sd(b)); these two come before the family
+comparison. ``learning.predictive_z`` (on by default, 2) flags answers whose predictive
+check's z is at or below -predictive_z (less predictable than the model in use expects) when
+the family comparison has not flagged them already: its message, which family explains the
+answers better, says more.
 """
 
 from __future__ import annotations
@@ -124,6 +125,7 @@ def fit_check(
         predictive_z is not None
         and predictive_threshold > 0
         and predictive_z <= -predictive_threshold
+        and not check.misfit  # the family check's message says more: which family fits
     ):
         used = "the averaged" if model is LearningModel.AVERAGE else FAMILY_NAMES[model]
         message = (

@@ -367,11 +367,11 @@ class LearnerSettings:
         Listed.WHEN_SET,
     )
     predictive_z: float = key(
-        0.0,
+        2.0,
         in_range(0.0, PREDICTIVE_Z_MAX),
         "the answers are flagged when the predictive check's z is at or below -predictive_z "
         "(nopreference.py; 0: no check)",
-        Listed.WHEN_SET,
+        Listed.ALWAYS,
     )
     order_bias: float = key(
         0.0,

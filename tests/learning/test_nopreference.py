@@ -4,6 +4,7 @@ fit check, the stopping rule and the protocol."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -119,7 +120,10 @@ def test_answers_flagged_as_no_preference_say_so_in_the_record_and_the_result() 
 
 
 def test_without_the_checks_the_fit_record_is_as_before() -> None:
+    """With both absolute checks off (the predictive one is on by default) the record is the
+    family check's alone, as files written before the checks existed hold it."""
     learner = _learner(0.0)
+    learner = Learner(learner.features, replace(learner.settings, predictive_z=0.0))
     _walk(learner, "AB")
     check = learner.fit_check()
     assert check is not None and check.no_preference is None and check.predictive_z is None

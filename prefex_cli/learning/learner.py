@@ -35,7 +35,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..answers import Answer
+from ..answers import Answer, answer_of_grade
 from ..errors import UsageError
 from ..records.features import FEATURE_NAMES
 from .acquisition import FAMILY_ACQUISITIONS, AcquisitionContext, get_acquisition
@@ -192,7 +192,7 @@ class Learner:
                 raise UsageError("a graded answer needs learning.answers: graded (prefex mode)")
             if isinstance(grade, bool) or grade not in GRADES:
                 raise UsageError(f"a grade must be one of 2, 1, 0, -1, -2, got {grade!r}")
-            answer = Answer.A if grade > 0 else Answer.B if grade < 0 else Answer.EQUAL
+            answer = answer_of_grade(grade)
         if answer is None:
             raise UsageError("an answer (A, B or equal) is needed")
         for name, index in (("i", i), ("j", j)):

@@ -75,6 +75,11 @@ def keys_line(info: PhaseInfo | None, paused: bool) -> str:
     return "Keys: R repeat, P pause, Q stop (answers are taken after trial B)"
 
 
+def _phase(pct: float) -> str:
+    """The estimated gait phase, or ``--`` before the leg's first heel strike (NaN)."""
+    return "   --" if math.isnan(pct) else f"{pct:5.1f}"
+
+
 class LiveDisplay:
     """A SessionObserver that draws on the terminal."""
 
@@ -252,7 +257,7 @@ class LiveDisplay:
                 f"{_signed(angle[-1] if angle.size else 0.0)} deg"
             ),
             Text.assemble(
-                f"gait phase {self.phase_pct:5.1f} %GC   link: ", (str(self.link), link_style)
+                f"gait phase {_phase(self.phase_pct)} %GC   link: ", (str(self.link), link_style)
             ),
         ]
 

@@ -112,3 +112,10 @@ def test_a_long_prompt_wraps_inside_the_panel_of_prefex_s_soft_wrapping_console(
         shown = _shown(display)
         assert prompt in " ".join(shown.replace("│", " ").split()), width
         assert _box_widths(shown) == {min(width, PANEL_WIDTH)}
+
+
+def test_before_the_first_heel_strike_the_gait_phase_reads_dashes_not_nan() -> None:
+    display = _display()
+    assert "gait phase    -- %GC   link:" in _shown(display) and "nan" not in _shown(display)
+    display.phase_pct = 37.14
+    assert "gait phase  37.1 %GC   link:" in _shown(display)

@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 
-from prefex_cli.batch import generate_batch
 from prefex_cli.clock import RealClock
 from prefex_cli.exo.sim.simulated import RealTimeDriver, SimulatedExo
 from prefex_cli.log.writer import SessionWriter
@@ -49,8 +48,9 @@ from prefex_cli.records.events import EventData, Phase, PhaseStart, SessionEnd, 
 from prefex_cli.records.session import SessionKind, SessionMetadata
 from prefex_cli.records.telemetry import TelemetryBlock
 from prefex_cli.session.device_spec import device_spec
-from prefex_cli.session.frontend import NoInput, NullObserver, PhaseInfo
+from prefex_cli.session.frontend import NoInput, NullObserver
 from prefex_cli.session.phases import PhaseDriver, Publisher
+from tests.support.live_rig import play
 
 PHASES: tuple[tuple[Phase, float, bool], ...] = (
     (Phase.TRIAL_A, 20.0, True),
@@ -79,24 +79,6 @@ class TimedPublisher:
         self.telemetry_s.append(time.perf_counter() - started)
 
 
-def play(driver: PhaseDriver, duration_s: float) -> None:
-    """Comparisons until ``duration_s`` of session time (the last phase cut short)."""
-    protocol = driver.exo.info
-    profiles = generate_batch(ProtocolSpec().features, 12, 0).profiles
-    number = 0
-    while driver.clock.now_s() < duration_s:
-        number += 1
-        for phase, length_s, assist in PHASES:
-            left_s = duration_s - driver.clock.now_s()
-            if left_s <= 0:
-                return
-            profile = profiles[(2 * number + (phase is Phase.TRIAL_B)) % len(profiles)]
-            if assist:
-                driver.exo.set_profile(profile)
-            info = PhaseInfo(phase, protocol.name, number, 99, f"#{profile.id}", 0.0, 0.0)
-            driver.run(info, min(length_s, left_s), assist, profile.id)
-
-
 def run(duration_s: float, subject: str | None) -> dict[str, Any]:
     """One real-time run; with ``subject``, publishing to the consumers (lsl_run)."""
     streams = timed = None
@@ -122,7 +104,7 @@ def run(duration_s: float, subject: str | None) -> dict[str, Any]:
             killer = threading.Timer(duration_s / 2, lambda: os.kill(stall, signal.SIGKILL))
             killer.start()
         driver.event(SessionStart("session", "B1"))
-        play(driver, duration_s)
+        play(driver, duration_s, PHASES, exo.info.name)
         driver.event(SessionEnd(True))
         driver.pump()
     writer.close()

@@ -61,21 +61,26 @@ class RigRun:
         return self.lateness_ms[int(WARM_UP_S * 500) :]
 
 
-def play(driver: PhaseDriver, duration_s: float) -> None:
-    """Comparisons until ``duration_s`` of session time (the last phase cut short)."""
-    protocol = ProtocolSpec()
-    profiles = generate_batch(protocol.features, 12, 0).profiles
+def play(
+    driver: PhaseDriver,
+    duration_s: float,
+    phases: tuple[tuple[Phase, float, bool], ...] = PHASES,
+    title: str = "rig",
+) -> None:
+    """Comparisons of ``phases`` (phase, seconds, assisted) until ``duration_s`` of session
+    time (the last phase cut short), on a batch of 12 of the paper protocol's profiles."""
+    profiles = generate_batch(ProtocolSpec().features, 12, 0).profiles
     number = 0
     while driver.clock.now_s() < duration_s:
         number += 1
-        for phase, length_s, assist in PHASES:
+        for phase, length_s, assist in phases:
             left_s = duration_s - driver.clock.now_s()
             if left_s <= 0:
                 return
             profile = profiles[(2 * number + (phase is Phase.TRIAL_B)) % len(profiles)]
             if assist:
                 driver.exo.set_profile(profile)
-            info = PhaseInfo(phase, "rig", number, 99, f"#{profile.id}", 0.0, 0.0)
+            info = PhaseInfo(phase, title, number, 99, f"#{profile.id}", 0.0, 0.0)
             driver.run(info, min(length_s, left_s), assist, profile.id if assist else None)
 
 
